@@ -1,0 +1,148 @@
+"""numba kernels of the explicit contact loop.
+
+One call of :func:`advance` performs ``n_steps`` steps of the central-difference scheme
+(velocity at half steps, viscous force at the previous half step)::
+
+    v*        = v^{n-1/2} + dt M^-1 (f_ext - K u^n - C v^{n-1/2})
+    v^{n+1/2} = v* corrected by the rod, the normal contact and friction (per node, exact)
+    u^{n+1}   = u^n + dt v^{n+1/2}
+
+* Rod DOFs (y at the rod nodes) are driven to ``u = u0 + v_rod t``; their reaction is F_T.
+* A bottom node whose predicted ``u_z`` would become negative is projected onto ``u_z = 0``;
+  the projection force is its normal force ``N >= 0``. Otherwise it is free (lift-off).
+* Friction: the law's slip kernel solves the implicit balance for the new tangential speed
+  (see :mod:`laws.base`); the loop applies it along the trial velocity.
+
+The kernel also accumulates the work of every force with the mid-step velocity
+``(v^{n+1/2} + v^{n-1/2}) / 2``; with the discrete energy
+``E^{n+1/2} = 1/2 v M v + 1/2 u^{n+1} K u^n`` the budget then closes to round-off:
+``dE = W_rod + W_pressure + W_friction + W_contact - D_viscous``.
+
+The kernel is compiled once for all friction laws (they arrive as first-class functions) and
+cached on disk by numba.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+from numba import types
+
+from laws import SLIP_KERNEL_TYPE
+
+#: Indices of the energy accumulator.
+W_ROD, W_PRESSURE, D_VISCOUS, W_FRICTION, W_CONTACT = range(5)
+N_ENERGY = 5
+
+_f8 = types.float64[::1]
+_u4 = types.uint32[::1]
+_i8 = types.int64[::1]
+_f8_2d = types.float64[:, :]
+_f8_blocks = types.float64[:, ::1]
+
+ADVANCE_SIGNATURE = types.int64(
+    types.int64, types.float64, types.float64,  # n_steps, dt, t0
+    _u4, _u4, _f8_blocks, _f8_blocks,  # 3x3-block CSR: indptr, indices, K and C blocks
+    _f8, _f8,  # inverse lumped mass, external force
+    _f8, _f8, _f8, _f8, _f8,  # u, v (updated), work arrays: ku, cv, v_new
+    _i8, SLIP_KERNEL_TYPE, _f8_2d, _f8_2d,  # bottom nodes, slip kernel, law params, law state
+    _f8, _f8_2d, _f8,  # out per bottom node: normal force, traction (n, 2), slip speed
+    _i8, _f8, types.float64, types.boolean, _f8,  # rod DOFs, rod u0, v_rod, rod on, rod force
+    _f8,  # energy accumulator (N_ENERGY,)
+)
+
+
+@numba.njit(cache=True, parallel=True)
+def block_forces(indptr, indices, kblocks, cblocks, minv, f_ext, u, v, dt, ku, cv, v_new):
+    """``ku = K u``, ``cv = C v`` and the trial velocity, one node (3x3 block row) at a time.
+
+    K and C share one block pattern, so the indices are read once for both matrices.
+    """
+    for node in numba.prange(indptr.size - 1):
+        k0 = k1 = k2 = c0 = c1 = c2 = 0.0
+        for k in range(indptr[node], indptr[node + 1]):
+            j = 3 * indices[k]
+            u0, u1, u2 = u[j], u[j + 1], u[j + 2]
+            v0, v1, v2 = v[j], v[j + 1], v[j + 2]
+            kb = kblocks[k]
+            cb = cblocks[k]
+            k0 += kb[0] * u0 + kb[1] * u1 + kb[2] * u2
+            k1 += kb[3] * u0 + kb[4] * u1 + kb[5] * u2
+            k2 += kb[6] * u0 + kb[7] * u1 + kb[8] * u2
+            c0 += cb[0] * v0 + cb[1] * v1 + cb[2] * v2
+            c1 += cb[3] * v0 + cb[4] * v1 + cb[5] * v2
+            c2 += cb[6] * v0 + cb[7] * v1 + cb[8] * v2
+        i = 3 * node
+        ku[i], ku[i + 1], ku[i + 2] = k0, k1, k2
+        cv[i], cv[i + 1], cv[i + 2] = c0, c1, c2
+        v_new[i] = v[i] + dt * minv[i] * (f_ext[i] - k0 - c0)
+        v_new[i + 1] = v[i + 1] + dt * minv[i + 1] * (f_ext[i + 1] - k1 - c1)
+        v_new[i + 2] = v[i + 2] + dt * minv[i + 2] * (f_ext[i + 2] - k2 - c2)
+
+
+@numba.njit(ADVANCE_SIGNATURE, cache=True)
+def advance(n_steps, dt, t0, indptr, indices, kblocks, cblocks, minv, f_ext, u, v, ku, cv, v_new,
+            bottom_nodes, slip, law_params, law_state, normal, traction, speed,
+            rod_dofs, rod_u0, v_rod, rod_on, rod_force, energy):
+    """Advance ``n_steps`` steps in place; return the number of steps done.
+
+    Stops early (returning the step count so far) when a velocity becomes non-finite.
+    """
+    ndof = u.size
+    n_bottom = bottom_nodes.size
+    n_rod = rod_dofs.size
+    for step in range(n_steps):
+        t = t0 + step * dt
+        block_forces(indptr, indices, kblocks, cblocks, minv, f_ext, u, v, dt, ku, cv, v_new)
+        # Rigid rod: prescribed y-displacement at the rod nodes.
+        if rod_on:
+            target_t = t + dt
+            for r in range(n_rod):
+                d = rod_dofs[r]
+                vr = (rod_u0[r] + v_rod * target_t - u[d]) / dt
+                force = (vr - v_new[d]) / (dt * minv[d])
+                rod_force[r] = force
+                energy[W_ROD] += dt * 0.5 * (vr + v[d]) * force
+                v_new[d] = vr
+        # Bottom: unilateral normal contact, then friction through the law.
+        for b in range(n_bottom):
+            d = 3 * bottom_nodes[b]
+            m = 1.0 / minv[d]
+            vz_trial = v_new[d + 2]
+            vz = vz_trial
+            n_force = 0.0
+            if u[d + 2] + dt * vz_trial < 0.0:
+                vz = -u[d + 2] / dt
+                n_force = m * (vz - vz_trial) / dt
+            v_new[d + 2] = vz
+            wx = v_new[d]
+            wy = v_new[d + 1]
+            w = np.sqrt(wx * wx + wy * wy)
+            s, mu = slip(w, dt * n_force / m, dt, law_params, b, law_state)
+            scale = s / w if w > 0.0 else 0.0
+            vx = wx * scale
+            vy = wy * scale
+            tx = m * (vx - wx) / dt
+            ty = m * (vy - wy) / dt
+            v_new[d] = vx
+            v_new[d + 1] = vy
+            normal[b] = n_force
+            traction[b, 0] = tx
+            traction[b, 1] = ty
+            speed[b] = s
+            energy[W_FRICTION] += 0.5 * dt * ((vx + v[d]) * tx + (vy + v[d + 1]) * ty)
+            energy[W_CONTACT] += 0.5 * dt * (vz + v[d + 2]) * n_force
+        # Work of pressure and viscosity, and the position update.
+        w_pressure = 0.0
+        d_viscous = 0.0
+        for i in range(ndof):
+            vbar = 0.5 * (v_new[i] + v[i])
+            w_pressure += vbar * f_ext[i]
+            d_viscous += vbar * cv[i]
+            v[i] = v_new[i]
+            u[i] += dt * v_new[i]
+        energy[W_PRESSURE] += dt * w_pressure
+        energy[D_VISCOUS] += dt * d_viscous
+        if not np.isfinite(d_viscous):
+            return step + 1
+    return n_steps

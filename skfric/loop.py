@@ -1,0 +1,194 @@
+"""Time stepping of the block: the stable step, relaxation and driven loading.
+
+:class:`ContactLoop` owns the state of a run (``u``, ``v``, ``t``, the law's state variables)
+and the arrays the numba kernel :func:`skfric.kernels.advance` works on. It knows nothing of
+recording, files or the command line.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from laws import FrictionLaw
+
+from . import kernels
+from .assembly import Matrices
+
+
+def _largest_eigenvalue(A: sp.csr_matrix, mass: np.ndarray) -> float:
+    """Largest eigenvalue of ``M^-1 A`` (A symmetric positive semi-definite, M diagonal)."""
+    s = 1.0 / np.sqrt(mass)
+    sym = sp.diags(s) @ A @ sp.diags(s)
+    if A.shape[0] < 200:
+        return float(np.linalg.eigvalsh(sym.toarray())[-1])
+    return float(spla.eigsh(sym, k=1, which="LA", tol=1e-6, return_eigenvectors=False)[0])
+
+
+def stable_dt(matrices: Matrices) -> float:
+    """Largest stable step of the explicit scheme, from ``M^-1 K`` and ``M^-1 C``.
+
+    A mode ``u'' + c u' + w^2 u = 0`` stepped by the scheme of :mod:`skfric.kernels` (damping
+    at the previous half step) is stable for ``dt^2 w^2 + 2 c dt <= 4``. Using the largest
+    ``w^2`` and ``c`` of the unconstrained block bounds every mode (contact and rod
+    constraints only lower the spectrum), so this is slightly conservative.
+
+    Returns
+    -------
+    float
+        ``(sqrt(c^2 + 4 w^2) - c) / w^2`` (or ``2 / c``, ``2 / w`` in the limits).
+    """
+    w2 = _largest_eigenvalue(matrices.K, matrices.mass)
+    inviscid = matrices.C.nnz == 0 or not np.any(matrices.C.data)
+    c = 0.0 if inviscid else _largest_eigenvalue(matrices.C, matrices.mass)
+    if w2 <= 0.0:
+        return 2.0 / c
+    return (np.sqrt(c * c + 4.0 * w2) - c) / w2
+
+
+class ContactLoop:
+    """The evolving state of a block run and the stepping that changes it.
+
+    Parameters
+    ----------
+    matrices : Matrices
+    f_ext : ndarray, shape (ndof,)
+        Constant external force (the top pressure).
+    bottom_nodes : ndarray, shape (n_bottom,)
+        Nodes in unilateral contact with the substrate at z = 0.
+    rod_dofs : ndarray, shape (n_rod,)
+        DOFs driven by the rod (the y-DOFs of the rod nodes).
+    law : laws.FrictionLaw
+    dt : float
+    v_rod : float
+
+    Attributes
+    ----------
+    u, v : ndarray, shape (ndof,)
+        Displacement at step n and velocity at step n - 1/2.
+    t : float
+        Time of the loading stage (0 when the rod starts).
+    normal, speed : ndarray, shape (n_bottom,)
+        Normal force and slip speed of each bottom node at the last step.
+    traction : ndarray, shape (n_bottom, 2)
+        Frictional force (x, y) on each bottom node at the last step.
+    rod_force : ndarray, shape (n_rod,)
+        Reaction of the rod at each rod DOF at the last step (sum = F_T).
+    energy : ndarray, shape (kernels.N_ENERGY,)
+        Accumulated works (see :mod:`skfric.kernels`).
+    steps : int
+        Steps taken since the rod started.
+    """
+
+    def __init__(self, matrices: Matrices, f_ext: np.ndarray, bottom_nodes: np.ndarray,
+                 rod_dofs: np.ndarray, law: FrictionLaw, dt: float, v_rod: float):
+        K, C = matrices.K, matrices.C
+        if not (np.array_equal(K.indptr, C.indptr) and np.array_equal(K.indices, C.indices)):
+            raise ValueError("K and C must share one sparsity pattern")
+        self.matrices = matrices
+        # 3x3 blocks (one per node pair): the kernel reads one index per 9 values.
+        kb, cb = sp.bsr_matrix(K, blocksize=(3, 3)), sp.bsr_matrix(C, blocksize=(3, 3))
+        if not (np.array_equal(kb.indptr, cb.indptr) and np.array_equal(kb.indices, cb.indices)):
+            raise ValueError("K and C must share one block sparsity pattern")
+        self.indptr = kb.indptr.astype(np.uint32)
+        self.indices = kb.indices.astype(np.uint32)
+        self.kblocks = np.ascontiguousarray(kb.data.reshape(-1, 9), dtype=float)
+        self.cblocks = np.ascontiguousarray(cb.data.reshape(-1, 9), dtype=float)
+        self.minv = 1.0 / matrices.mass
+        self.f_ext = np.ascontiguousarray(f_ext, dtype=float)
+        self.bottom_nodes = np.ascontiguousarray(bottom_nodes, dtype=np.int64)
+        self.rod_dofs = np.ascontiguousarray(rod_dofs, dtype=np.int64)
+        self.law = law
+        self.dt = float(dt)
+        self.v_rod = float(v_rod)
+        ndof = K.shape[0]
+        nb = self.bottom_nodes.size
+        self.law_params = law.param_array(nb)
+        self.law_state = law.initial_state(nb)
+        self.u = np.zeros(ndof)
+        self.v = np.zeros(ndof)
+        self.t = 0.0
+        self.steps = 0
+        self.rod_u0 = np.zeros(self.rod_dofs.size)
+        self.normal = np.zeros(nb)
+        self.traction = np.zeros((nb, 2))
+        self.speed = np.zeros(nb)
+        self.rod_force = np.zeros(self.rod_dofs.size)
+        self.energy = np.zeros(kernels.N_ENERGY)
+        self._work = [np.zeros(ndof) for _ in range(3)]  # ku, cv, v_new
+
+    # ------------------------------------------------------------------ stepping
+    def _advance(self, n_steps: int, t0: float, rod_on: bool) -> int:
+        ku, cv, v_new = self._work
+        return kernels.advance(
+            n_steps, self.dt, t0, self.indptr, self.indices, self.kblocks, self.cblocks, self.minv,
+            self.f_ext, self.u, self.v, ku, cv, v_new, self.bottom_nodes, self.law.slip,
+            self.law_params, self.law_state, self.normal, self.traction, self.speed,
+            self.rod_dofs, self.rod_u0, self.v_rod, rod_on, self.rod_force, self.energy)
+
+    def advance(self, n_steps: int) -> int:
+        """Advance the loading stage by ``n_steps`` steps; return the steps done.
+
+        Fewer steps than asked mean the state became non-finite (a blow-up).
+        """
+        done = self._advance(n_steps, self.t, True)
+        self.steps += done
+        self.t += done * self.dt
+        return done
+
+    def relax(self, v_tol: float, t_max: float, chunk: int = 200) -> float:
+        """Apply the load with the rod free and step until the block is at rest.
+
+        Rest means every nodal speed below ``v_tol``. The rod then starts from the relaxed
+        positions of its nodes (``U = 0``), and the energy accumulators are reset.
+
+        Returns
+        -------
+        float
+            The relaxation time.
+
+        Raises
+        ------
+        RuntimeError
+            When the state becomes non-finite or rest is not reached within ``t_max``.
+        """
+        t = 0.0
+        while True:
+            done = self._advance(chunk, t, False)
+            t += done * self.dt
+            if done < chunk or not np.all(np.isfinite(self.v)):
+                raise RuntimeError(f"relaxation blew up at t = {t:g} (dt = {self.dt:g})")
+            if np.max(np.abs(self.v)) < v_tol:
+                break
+            if t >= t_max:
+                raise RuntimeError(
+                    f"relaxation did not reach rest (max speed {np.max(np.abs(self.v)):.3g} > "
+                    f"{v_tol:.3g}) within relax_t_max = {t_max:g}; raise relax_t_max")
+        self.rod_u0 = self.u[self.rod_dofs].copy()
+        self.energy[:] = 0.0
+        self.t = 0.0
+        self.steps = 0
+        return t
+
+    # ------------------------------------------------------------------ observables
+    @property
+    def rod_displacement(self) -> float:
+        """``U = v_rod t``."""
+        return self.v_rod * self.t
+
+    @property
+    def friction_force(self) -> float:
+        """``F_T``: the rod's reaction along +y."""
+        return float(self.rod_force.sum())
+
+    def kinetic_energy(self) -> float:
+        return 0.5 * float(np.dot(self.v * self.v, self.matrices.mass))
+
+    def elastic_energy(self) -> float:
+        return 0.5 * float(self.u @ (self.matrices.K @ self.u))
+
+    def discrete_energy(self) -> float:
+        """``1/2 v M v + 1/2 u^{n+1} K u^n``: the energy the scheme's work budget closes on."""
+        ku = self._work[0]
+        return self.kinetic_energy() + 0.5 * float(self.u @ ku)

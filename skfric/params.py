@@ -1,0 +1,261 @@
+"""Parameters of a block simulation as frozen, validated dataclasses.
+
+Units are free but consistent; the paper's dimensionless choice is ``H = rho = E = 1`` (time
+unit ``H sqrt(rho/E)``, speed unit ``sqrt(E/rho)``, stress unit ``E``). Every invalid value
+raises ``ValueError`` naming the parameter, its value and the allowed range.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+from laws import FrictionLaw, VelocityWeakening
+
+_WHOLE_TOL = 1e-9
+
+
+def _positive(name: str, value: float) -> None:
+    if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+        raise ValueError(f"{name} = {value!r} is outside the allowed range (0, inf)")
+
+
+def _nonnegative(name: str, value: float) -> None:
+    if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+        raise ValueError(f"{name} = {value!r} is outside the allowed range [0, inf)")
+
+
+def whole_cells(name: str, length: float, dx: float) -> int:
+    """``length / dx`` as an int, or ``ValueError`` if it is not a whole number >= 1."""
+    n = length / dx
+    if abs(n - round(n)) > _WHOLE_TOL * max(1.0, n) or round(n) < 1:
+        raise ValueError(f"{name} / dx = {length:g} / {dx:g} = {n:g} must be a whole number >= 1 "
+                         "(the block is meshed with cubes of side dx)")
+    return int(round(n))
+
+
+@dataclasses.dataclass(frozen=True)
+class Geometry:
+    """Block size and mesh spacing.
+
+    Parameters
+    ----------
+    L, W, H : float
+        Length (along y, the pushing direction), width (x) and height (z) of the block.
+    dx : float
+        Side of the cubes (each split into six tetrahedra); ``L/dx``, ``W/dx``, ``H/dx`` whole.
+    """
+
+    L: float = 1.0
+    W: float = 2.0
+    H: float = 1.0
+    dx: float = 0.1
+
+    def __post_init__(self):
+        for name in ("L", "W", "H", "dx"):
+            _positive(name, getattr(self, name))
+        for name in ("L", "W", "H"):
+            whole_cells(name, getattr(self, name), self.dx)
+
+    @property
+    def cells(self) -> tuple[int, int, int]:
+        """Number of cubes along x, y, z."""
+        return (whole_cells("W", self.W, self.dx), whole_cells("L", self.L, self.dx),
+                whole_cells("H", self.H, self.dx))
+
+    @property
+    def area(self) -> float:
+        """Nominal contact area ``A_0 = L W``."""
+        return self.L * self.W
+
+
+@dataclasses.dataclass(frozen=True)
+class Material:
+    """Isotropic Kelvin-Voigt viscoelastic solid (Methods, eqs. sigma_E and sigma_V).
+
+    Parameters
+    ----------
+    E : float
+        Young's modulus (stress units), ``> 0``.
+    nu : float
+        Poisson's ratio, in ``(-1, 0.5)``.
+    rho : float
+        Density, ``> 0``.
+    eta1, eta2 : float
+        Viscosities of ``sigma_V = eta1 epsdot + eta2 tr(epsdot) I``, ``>= 0``.
+    """
+
+    E: float = 1.0
+    nu: float = 0.34
+    rho: float = 1.0
+    eta1: float = 2.0
+    eta2: float = 2.0
+
+    def __post_init__(self):
+        _positive("E", self.E)
+        _positive("rho", self.rho)
+        if not (isinstance(self.nu, (int, float)) and -1.0 < self.nu < 0.5):
+            raise ValueError(f"nu = {self.nu!r} is outside the allowed range (-1, 0.5)")
+        _nonnegative("eta1", self.eta1)
+        _nonnegative("eta2", self.eta2)
+
+    @property
+    def lame(self) -> tuple[float, float]:
+        """Lame constants ``(lambda, mu)``."""
+        lam = self.nu * self.E / ((1 + self.nu) * (1 - 2 * self.nu))
+        return lam, self.E / (2 * (1 + self.nu))
+
+    @property
+    def wave_speed(self) -> float:
+        """P-wave speed ``sqrt((lambda + 2 mu) / rho)``."""
+        lam, mu = self.lame
+        return math.sqrt((lam + 2 * mu) / self.rho)
+
+
+@dataclasses.dataclass(frozen=True)
+class Loading:
+    """Top pressure and the rigid rod pushing the side face ``y = 0``.
+
+    Parameters
+    ----------
+    p_ext : float
+        External pressure on the top face, ``> 0`` (stress units).
+    v_rod : float
+        Rod speed along +y, ``> 0``; the rod displacement is ``U = v_rod t``.
+    rod_side : float or None
+        Side of the square rod; None means ``0.1 H``. ``rod_side / dx`` must be whole.
+    rod_x, rod_z : float or None
+        Centre of the rod on the face ``y = 0``; None means ``W/2`` and ``H/2``.
+    """
+
+    p_ext: float = 0.006
+    v_rod: float = 2e-5
+    rod_side: float | None = None
+    rod_x: float | None = None
+    rod_z: float | None = None
+
+    def __post_init__(self):
+        _positive("p_ext", self.p_ext)
+        _positive("v_rod", self.v_rod)
+        if self.rod_side is not None:
+            _positive("rod_side", self.rod_side)
+
+    def rod(self, geometry: Geometry) -> tuple[float, float, float]:
+        """``(side, x_centre, z_centre)`` of the rod, validated against the block."""
+        g = geometry
+        side = 0.1 * g.H if self.rod_side is None else self.rod_side
+        xc = 0.5 * g.W if self.rod_x is None else self.rod_x
+        zc = 0.5 * g.H if self.rod_z is None else self.rod_z
+        whole_cells("rod_side", side, g.dx)
+        tol = 1e-9 * g.dx
+        if not (side / 2 - tol <= xc <= g.W - side / 2 + tol):
+            raise ValueError(f"rod_x = {xc:g} with rod_side = {side:g}: the rod must lie on the "
+                             f"face, allowed range [{side / 2:g}, {g.W - side / 2:g}]")
+        if not (side / 2 < zc <= g.H - side / 2 + tol):
+            raise ValueError(f"rod_z = {zc:g} with rod_side = {side:g}: the rod must lie on the "
+                             f"face above the bottom, allowed range ({side / 2:g}, "
+                             f"{g.H - side / 2:g}]")
+        return side, xc, zc
+
+
+@dataclasses.dataclass(frozen=True)
+class Numerics:
+    """Time stepping, relaxation and recording.
+
+    Parameters
+    ----------
+    dt : float or None
+        Time step; None means ``safety * dt_stable``. A value above the stability limit of
+        the mesh is refused when the simulation is set up.
+    safety : float
+        Fraction of the stable step used when ``dt`` is None, in ``(0, 1]``.
+    record_du : float or None
+        Rod displacement between two records of the time series; None means ``dx / 5000``.
+    relax_v_tol : float
+        Relaxation ends when the largest nodal speed is below ``relax_v_tol * v_rod``.
+    relax_t_max : float
+        Longest relaxation (time units); reaching it without rest is an error.
+    """
+
+    dt: float | None = None
+    safety: float = 0.9
+    record_du: float | None = None
+    relax_v_tol: float = 0.1
+    relax_t_max: float = 500.0
+
+    def __post_init__(self):
+        if self.dt is not None:
+            _positive("dt", self.dt)
+        if not (isinstance(self.safety, (int, float)) and 0 < self.safety <= 1):
+            raise ValueError(f"safety = {self.safety!r} is outside the allowed range (0, 1]")
+        if self.record_du is not None:
+            _positive("record_du", self.record_du)
+        _positive("relax_v_tol", self.relax_v_tol)
+        _positive("relax_t_max", self.relax_t_max)
+
+
+@dataclasses.dataclass(frozen=True)
+class SimulationParams:
+    """Everything a run needs.
+
+    Parameters
+    ----------
+    geometry, material, loading, numerics
+        See their classes.
+    law : laws.FrictionLaw
+        Local friction law at the bottom.
+    u_end : float
+        Rod displacement at which the run stops, ``> 0``.
+    snapshot_u : tuple of float
+        Rod displacements at which interface snapshots are taken.
+    """
+
+    geometry: Geometry = dataclasses.field(default_factory=Geometry)
+    material: Material = dataclasses.field(default_factory=Material)
+    loading: Loading = dataclasses.field(default_factory=Loading)
+    law: FrictionLaw = dataclasses.field(default_factory=VelocityWeakening)
+    numerics: Numerics = dataclasses.field(default_factory=Numerics)
+    u_end: float = 0.01
+    snapshot_u: tuple[float, ...] = ()
+
+    def __post_init__(self):
+        if not isinstance(self.law, FrictionLaw):
+            raise ValueError(f"law = {self.law!r} must be a laws.FrictionLaw instance")
+        _positive("u_end", self.u_end)
+        for u in self.snapshot_u:
+            _nonnegative("snapshot_u", u)
+        object.__setattr__(self, "snapshot_u", tuple(float(u) for u in self.snapshot_u))
+        self.loading.rod(self.geometry)  # validates the rod against the block
+
+    @property
+    def record_du(self) -> float:
+        """Rod displacement between records."""
+        n = self.numerics
+        return self.geometry.dx / 5000 if n.record_du is None else n.record_du
+
+    def replace(self, **changes) -> "SimulationParams":
+        """A copy with fields replaced; nested fields as ``geometry__L=2`` (validated again)."""
+        nested: dict[str, dict] = {}
+        top = {}
+        for key, val in changes.items():
+            if "__" in key:
+                part, field = key.split("__", 1)
+                nested.setdefault(part, {})[field] = val
+            else:
+                top[key] = val
+        for part, fields in nested.items():
+            top[part] = dataclasses.replace(getattr(self, part), **fields)
+        return dataclasses.replace(self, **top)
+
+    def describe(self) -> dict:
+        """JSON-ready dictionary of all parameters (the law by name and parameters)."""
+        out = {}
+        for f in dataclasses.fields(self):
+            val = getattr(self, f.name)
+            if f.name == "law":
+                out["law"] = val.describe()
+            elif dataclasses.is_dataclass(val):
+                out[f.name] = dataclasses.asdict(val)
+            else:
+                out[f.name] = list(val) if isinstance(val, tuple) else val
+        return out

@@ -1,0 +1,124 @@
+"""Recording a run: time series, interface snapshots and the stick-slip peaks.
+
+The recorder reads a :class:`skfric.loop.ContactLoop` between kernel calls; it never steps.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import kernels
+
+#: Time-series columns, in order.
+SERIES = (
+    "t", "U", "F_T", "F_N", "ratio", "F_bottom", "slip_area", "contact_area", "max_slip_speed",
+    "kinetic", "elastic", "discrete_energy", "rod_work", "pressure_work", "viscous_dissipation",
+    "friction_dissipation", "contact_dissipation",
+)
+
+#: Interface fields stored in snapshots, each of shape (n_bottom,).
+SNAPSHOT_FIELDS = ("p", "sigma_fric", "fric_over_p", "slip_speed", "slip", "vx", "vy")
+
+
+class Recorder:
+    """Collects the time series and the interface snapshots of a run.
+
+    Parameters
+    ----------
+    bottom_area : ndarray, shape (n_bottom,)
+        Tributary area of each bottom node.
+    f_n : float
+        The nominal normal load ``F_N = P_ext A_0``.
+    slip_threshold : float
+        A node slips when its speed exceeds this (the paper's ``v_e``).
+    """
+
+    def __init__(self, bottom_area: np.ndarray, f_n: float, slip_threshold: float):
+        self.area = np.asarray(bottom_area, dtype=float)
+        self.f_n = float(f_n)
+        self.slip_threshold = float(slip_threshold)
+        self.rows: list[tuple] = []
+        self.snapshots: list[dict] = []
+
+    def interface(self, loop) -> dict:
+        """Interface fields at the current step (see :data:`SNAPSHOT_FIELDS`)."""
+        velocity = loop.v.reshape(-1, 3)[loop.bottom_nodes]
+        p = loop.normal / self.area
+        sigma = np.hypot(loop.traction[:, 0], loop.traction[:, 1]) / self.area
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = np.where(p > 0, sigma / np.where(p > 0, p, 1.0), np.nan)
+        return {"p": p, "sigma_fric": sigma, "fric_over_p": ratio, "slip_speed": loop.speed.copy(),
+                "slip": (loop.speed > self.slip_threshold) & (p > 0),
+                "vx": velocity[:, 0], "vy": velocity[:, 1]}
+
+    def record(self, loop) -> tuple:
+        """Append one row of the time series; return it."""
+        in_contact = loop.normal > 0
+        slipping = in_contact & (loop.speed > self.slip_threshold)
+        e = loop.energy
+        f_t = loop.friction_force
+        row = (
+            loop.t, loop.rod_displacement, f_t, self.f_n, f_t / self.f_n,
+            float(loop.normal.sum()), float(self.area[slipping].sum()),
+            float(self.area[in_contact].sum()),
+            float(loop.speed[in_contact].max()) if in_contact.any() else 0.0,
+            loop.kinetic_energy(), loop.elastic_energy(), loop.discrete_energy(),
+            e[kernels.W_ROD], e[kernels.W_PRESSURE], e[kernels.D_VISCOUS],
+            -e[kernels.W_FRICTION], -e[kernels.W_CONTACT],
+        )
+        self.rows.append(row)
+        return row
+
+    def snapshot(self, loop) -> None:
+        """Store the interface fields with the current U and t."""
+        snap = self.interface(loop)
+        snap["U"] = loop.rod_displacement
+        snap["t"] = loop.t
+        self.snapshots.append(snap)
+
+    def series(self) -> dict[str, np.ndarray]:
+        """The time series as arrays, one per column of :data:`SERIES`."""
+        data = np.array(self.rows, dtype=float).reshape(-1, len(SERIES))
+        return {name: data[:, k] for k, name in enumerate(SERIES)}
+
+    def snapshot_arrays(self) -> dict[str, np.ndarray]:
+        """Snapshots stacked: each field ``(n_snapshots, n_bottom)``, plus ``U`` and ``t``."""
+        if not self.snapshots:
+            return {}
+        return {k: np.array([s[k] for s in self.snapshots]) for k in self.snapshots[0]}
+
+
+def peaks_before_drops(ratio: np.ndarray, drop: float) -> np.ndarray:
+    """Indices of the maxima of ``ratio`` that are followed by a fall of more than ``drop``.
+
+    A hysteresis scan: track the running maximum; once the signal falls ``drop`` below it,
+    that maximum is a peak, and the scan tracks the minimum until the signal rises ``drop``
+    above it again. A maximum still rising at the end of the record is not a peak.
+
+    Parameters
+    ----------
+    ratio : ndarray, shape (n,)
+        The signal, e.g. F_T / F_N.
+    drop : float
+        The smallest fall that counts as a slip event (same units as ``ratio``), ``> 0``.
+    """
+    if drop <= 0:
+        raise ValueError(f"drop = {drop!r} is outside the allowed range (0, inf)")
+    peaks = []
+    rising = True
+    best = 0
+    for i, x in enumerate(ratio):
+        if rising:
+            if x > ratio[best]:
+                best = i
+            elif x < ratio[best] - drop:
+                peaks.append(best)
+                rising = False
+                best = i
+        else:
+            if x < ratio[best]:
+                best = i
+            elif x > ratio[best] + drop:
+                rising = True
+                best = i
+    return np.asarray(peaks, dtype=np.int64)

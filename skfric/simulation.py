@@ -1,0 +1,188 @@
+"""One run of the block model: parameters -> mesh -> matrices -> loop -> recorder -> result."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .assembly import assemble
+from .loop import ContactLoop, stable_dt
+from .mesh import build_mesh, pressure_load
+from .params import SimulationParams
+from .presets import VE_OVER_VROD
+from .record import Recorder, peaks_before_drops
+from .results import Result, versions
+
+
+class SimulationError(RuntimeError):
+    """A run that failed; ``result`` holds what was recorded up to the failure."""
+
+    def __init__(self, message: str, result: Result):
+        super().__init__(message)
+        self.result = result
+
+
+class Simulation:
+    """Set up a run: mesh, matrices, stable time step and the contact loop.
+
+    Parameters
+    ----------
+    params : SimulationParams
+
+    Raises
+    ------
+    ValueError
+        When ``params.numerics.dt`` exceeds the stability limit of the mesh.
+    """
+
+    def __init__(self, params: SimulationParams):
+        self.params = params
+        t0 = time.perf_counter()
+        self.block = build_mesh(params.geometry, params.loading)
+        self.matrices = assemble(self.block, params.material)
+        self.assembly_s = time.perf_counter() - t0
+        self.dt_stable = stable_dt(self.matrices)
+        dt = params.numerics.dt
+        if dt is None:
+            dt = params.numerics.safety * self.dt_stable
+        elif dt > self.dt_stable:
+            raise ValueError(f"dt = {dt:g} exceeds the stability limit of this mesh: allowed "
+                             f"range (0, {self.dt_stable:.6g}]")
+        self.dt = dt
+        load = params.loading
+        self.f_ext = pressure_load(self.block, load.p_ext)
+        self.loop = ContactLoop(self.matrices, self.f_ext, self.block.bottom_nodes,
+                                self.block.dofs(self.block.rod_nodes, 1), params.law, dt,
+                                load.v_rod)
+        self.f_n = load.p_ext * params.geometry.area
+        self.recorder = Recorder(self.block.bottom_area, self.f_n,
+                                 slip_threshold=VE_OVER_VROD * load.v_rod)
+
+    @property
+    def steps_per_record(self) -> int:
+        return max(1, int(round(self.params.record_du / (self.params.loading.v_rod * self.dt))))
+
+    def run(self, out: str | Path | None = None, progress: bool = False,
+            drop: float = 0.01) -> Result:
+        """Relax under the load, then push with the rod up to ``u_end``.
+
+        Parameters
+        ----------
+        out : path or None
+            Result folder to write (also on failure, with what was recorded).
+        progress : bool
+            Show a progress bar with U and F_T/F_N.
+        drop : float
+            Smallest fall of F_T/F_N that counts as a slip event for ``mu_m``.
+
+        Raises
+        ------
+        SimulationError
+            On a blow-up (non-finite state or runaway energy); names the step, t and U and
+            carries the partial result (also written to ``out``).
+        """
+        p = self.params
+        loop, rec = self.loop, self.recorder
+        wall0 = time.perf_counter()
+        relax_t = loop.relax(p.numerics.relax_v_tol * p.loading.v_rod, p.numerics.relax_t_max)
+        relax_s = time.perf_counter() - wall0
+        rec.record(loop)
+        pending = sorted(p.snapshot_u)
+        energy0 = loop.kinetic_energy() + loop.elastic_energy()
+        n = self.steps_per_record
+        bar = _progress_bar(p.u_end, progress)
+        status, message = "completed", ""
+        loop_s = 0.0
+        try:
+            while loop.rod_displacement < p.u_end:
+                t1 = time.perf_counter()
+                done = loop.advance(n)
+                loop_s += time.perf_counter() - t1
+                row = rec.record(loop)
+                kinetic, elastic = row[9], row[10]
+                works = abs(row[12]) + abs(row[13]) + energy0
+                if done < n or not np.isfinite(kinetic + elastic):
+                    status = "blew-up"
+                elif kinetic + elastic > 100.0 * works + 1e-300:
+                    status = "blew-up"
+                if status != "completed":
+                    message = (f"blow-up (non-finite state or runaway energy) at step "
+                               f"{loop.steps}, t = {loop.t:.6g}, U = {loop.rod_displacement:.6g}"
+                               f" (dt = {self.dt:.3g}); the record up to there is kept")
+                    break
+                while pending and loop.rod_displacement >= pending[0]:
+                    pending.pop(0)
+                    rec.snapshot(loop)
+                bar.update(min(loop.rod_displacement, p.u_end) - bar.n)
+                bar.set_postfix_str(f"F_T/F_N={row[4]:.4f}", refresh=False)
+        except KeyboardInterrupt:
+            status, message = "interrupted", "interrupted by the user"
+        finally:
+            bar.close()
+        result = self._result(status, time.perf_counter() - wall0, relax_t, relax_s, loop_s, drop)
+        if out is not None:
+            result.save(out)
+        if status == "blew-up":
+            raise SimulationError(message, result)
+        if status == "interrupted":
+            raise KeyboardInterrupt(message)
+        return result
+
+    def _result(self, status, wall_s, relax_t, relax_s, loop_s, drop) -> Result:
+        series = self.recorder.series()
+        peaks = peaks_before_drops(series["ratio"], drop)
+        mu_m = [float(series["ratio"][i]) for i in peaks]
+        steps = self.loop.steps
+        ndof = self.block.n_dofs
+        summary = {
+            "status": status,
+            "mu_m": mu_m,
+            "mu_m_first": mu_m[0] if mu_m else None,
+            "U_at_mu_m": [float(series["U"][i]) for i in peaks],
+            "max_ratio": float(series["ratio"].max()) if series["ratio"].size else None,
+            "drop_threshold": drop,
+            "steps": steps,
+            "dt": self.dt,
+            "dt_stable": self.dt_stable,
+            "n_dofs": ndof,
+            "n_bottom": int(self.block.bottom_nodes.size),
+            "relax_time": relax_t,
+            "relax_wall_s": relax_s,
+            "assembly_wall_s": self.assembly_s,
+            "wall_s": wall_s,
+            "step_us": 1e6 * loop_s / steps if steps else None,
+            "ns_per_dof_step": 1e9 * loop_s / (steps * ndof) if steps else None,
+            "params": self.params.describe(),
+            "versions": versions(),
+        }
+        interface = {"x": self.block.bottom_xy[:, 0], "y": self.block.bottom_xy[:, 1],
+                     "area": self.block.bottom_area, **self.recorder.snapshot_arrays()}
+        return Result(summary=summary, series=series, interface=interface)
+
+
+def run(params: SimulationParams, out=None, progress: bool = False, **kwargs) -> Result:
+    """Set up and run a simulation; see :meth:`Simulation.run`."""
+    return Simulation(params).run(out=out, progress=progress, **kwargs)
+
+
+class _NoBar:
+    n = 0.0
+
+    def update(self, _):
+        pass
+
+    def set_postfix_str(self, *_, **__):
+        pass
+
+    def close(self):
+        pass
+
+
+def _progress_bar(total: float, enabled: bool):
+    if not enabled:
+        return _NoBar()
+    from tqdm import tqdm
+    return tqdm(total=total, unit="H", desc="U", bar_format="{l_bar}{bar}| U={n:.5f}/{total:.4g}"
+                " [{elapsed}<{remaining}{postfix}]")

@@ -1,0 +1,25 @@
+"""Shared helpers: small blocks that run in seconds."""
+
+import numpy as np
+import pytest
+
+import laws
+from skfric import Geometry, Loading, Material, Numerics, SimulationParams
+
+
+def small_params(law=None, *, L=1.0, W=1.0, H=1.0, dx=0.25, p_ext=0.006, v_rod=2e-5,
+                 u_end=1e-3, material=None, rod_side=None, **numerics):
+    """A coarse block (H/4 by default) with the rod one cell wide."""
+    return SimulationParams(
+        geometry=Geometry(L=L, W=W, H=H, dx=dx),
+        material=material or Material(),
+        loading=Loading(p_ext=p_ext, v_rod=v_rod, rod_side=rod_side or dx),
+        law=law or laws.VelocityWeakening(v_e=0.025 * v_rod),
+        numerics=Numerics(**numerics),
+        u_end=u_end,
+    )
+
+
+@pytest.fixture
+def rng():
+    return np.random.default_rng(12345)
