@@ -57,15 +57,16 @@ class Recorder:
         slipping = in_contact & (loop.speed > self.slip_threshold)
         e = loop.energy
         f_t = loop.friction_force
-        row = (
-            loop.t, loop.rod_displacement, f_t, self.f_n, f_t / self.f_n,
-            float(loop.normal.sum()), float(self.area[slipping].sum()),
-            float(self.area[in_contact].sum()),
-            float(loop.speed[in_contact].max()) if in_contact.any() else 0.0,
-            loop.kinetic_energy(), loop.elastic_energy(), loop.discrete_energy(),
-            e[kernels.W_ROD], e[kernels.W_PRESSURE], e[kernels.D_VISCOUS],
-            -e[kernels.W_FRICTION], -e[kernels.W_CONTACT],
-        )
+        with np.errstate(over="ignore", invalid="ignore"):  # a blown-up state is kept too
+            row = (
+                loop.t, loop.rod_displacement, f_t, self.f_n, f_t / self.f_n,
+                float(loop.normal.sum()), float(self.area[slipping].sum()),
+                float(self.area[in_contact].sum()),
+                float(loop.speed[in_contact].max()) if in_contact.any() else 0.0,
+                loop.kinetic_energy(), loop.elastic_energy(), loop.discrete_energy(),
+                e[kernels.W_ROD], e[kernels.W_PRESSURE], e[kernels.D_VISCOUS],
+                -e[kernels.W_FRICTION], -e[kernels.W_CONTACT],
+            )
         self.rows.append(row)
         return row
 

@@ -89,3 +89,23 @@ def test_lift_off_where_the_rod_tips_the_block():
     assert np.all(uz[lifted] > 0) and np.all(uz[~lifted] == 0)
     # the normal load is still carried: bottom reaction = F_N (quasi-static)
     assert s["F_bottom"][-1] == pytest.approx(s["F_N"][-1], rel=0.01)
+
+
+def test_blow_up_stops_with_step_time_and_u_and_keeps_the_record(tmp_path):
+    sim = skfric.Simulation(small_params(u_end=1e-3))
+    # Bypass the validated step to force an instability after the relaxation.
+    relax = sim.loop.relax
+
+    def relax_then_destabilise(*args, **kwargs):
+        t = relax(*args, **kwargs)
+        sim.loop.dt *= 3.0
+        return t
+
+    sim.loop.relax = relax_then_destabilise
+    with pytest.raises(skfric.SimulationError, match=r"step \d+, t = .*, U = ") as err:
+        sim.run(out=tmp_path)
+    partial = err.value.result
+    assert partial.summary["status"] == "blew-up"
+    saved = skfric.Result.load(tmp_path)
+    assert saved.summary["status"] == "blew-up"
+    assert saved.series["U"].size == partial.series["U"].size >= 1

@@ -1,0 +1,107 @@
+"""The ``skfric`` command line: ``skfric run`` (and the subcommands later issues add)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+from . import presets
+
+
+def _add_run_parser(sub) -> None:
+    run = sub.add_parser("run", help="run the 3D block simulation",
+                         description="Relax the block under P_ext, then push it with the rod up "
+                         "to U = --u-end; write summary.json, the time series and a plot of "
+                         "F_T/F_N against U. Values are dimensionless (H = rho = E = 1). "
+                         "Defaults: the paper's Fig. 2(a) case at dx = H/10.")
+    run.add_argument("--preset", default="iwashita2023", choices=presets.PRESETS)
+    run.add_argument("--L", type=float, default=1.0, help="length along the push (default 1)")
+    run.add_argument("--W", type=float, default=2.0, help="width (default 2)")
+    run.add_argument("--H", type=float, default=1.0, help="height (default 1)")
+    run.add_argument("--dx", type=float, default=0.1, help="cube side (default 0.1 = H/10)")
+    run.add_argument("--p-ext", type=float, default=0.006, help="top pressure / E (default 0.006)")
+    run.add_argument("--v-rod", type=float, default=None, help="rod speed (default: preset's)")
+    run.add_argument("--law", default=None,
+                     help="friction law, NAME[:key=value,...] (default: the preset's "
+                          "velocity-weakening law; e.g. coulomb:mu_s=0.38,mu_k=0.1)")
+    run.add_argument("--u-end", type=float, default=DEFAULT_U_END,
+                     help=f"final rod displacement (default {DEFAULT_U_END:g})")
+    run.add_argument("--snapshot-u", type=float, nargs="*", default=(),
+                     help="rod displacements at which interface snapshots are stored")
+    run.add_argument("--dt", type=float, default=None, help="time step (default 0.9 x stable)")
+    run.add_argument("--record-du", type=float, default=None,
+                     help="U between records (default dx/5000)")
+    run.add_argument("--threads", type=int, default=None, help="numba threads (default: all)")
+    run.add_argument("--out", type=Path, default=None,
+                     help="result folder (default runs/<preset>_L.._W.._P.._dx..)")
+    run.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+#: Default final rod displacement of ``skfric run``: past the first bulk slip of the
+#: default case (measured: first peak at U = 0.0xx; see README).
+DEFAULT_U_END = 0.045
+
+
+def _params_from_args(args):
+    from .params import Numerics
+    law = None
+    if args.law is not None:
+        from laws import from_spec
+        v_rod = args.v_rod if args.v_rod is not None else presets.preset(args.preset).loading.v_rod
+        law = from_spec(args.law, v_rod=v_rod)
+    return presets.preset(args.preset, L=args.L, W=args.W, H=args.H, dx=args.dx,
+                          p_ext=args.p_ext, v_rod=args.v_rod, law=law, u_end=args.u_end,
+                          numerics=Numerics(dt=args.dt, record_du=args.record_du),
+                          snapshot_u=args.snapshot_u)
+
+
+def _run(args) -> int:
+    from .figures import plot_ratio
+    from .simulation import Simulation, SimulationError
+    if args.threads is not None:
+        import numba
+        numba.set_num_threads(args.threads)
+    params = _params_from_args(args)
+    out = args.out or Path("runs") / (f"{args.preset}_L{args.L:g}_W{args.W:g}_P{args.p_ext:g}"
+                                      f"_dx{args.dx:g}")
+    t0 = time.perf_counter()
+    sim = Simulation(params)
+    print(f"skfric run: {sim.block.n_dofs} DOFs, {sim.block.bottom_nodes.size} contact nodes, "
+          f"dt = {sim.dt:.4g} (stable {sim.dt_stable:.4g}), law {params.law.name}, "
+          f"U up to {params.u_end:g} -> {out}", flush=True)
+    try:
+        result = sim.run(out=out, progress=not args.quiet)
+    except SimulationError as err:
+        print(f"error: {err}; partial results in {out}", file=sys.stderr)
+        plot_ratio(err.result, out / "ratio_vs_U.png")
+        return 1
+    plot_ratio(result, out / "ratio_vs_U.png",
+               title=f"L/H={args.L:g}, W/H={args.W:g}, P_ext/E={args.p_ext:g}, dx={args.dx:g}")
+    s = result.summary
+    mu_m = ", ".join(f"{m:.4f}" for m in s["mu_m"]) or "none (no slip event yet)"
+    print(f"mu_M per cycle: {mu_m}")
+    print(f"max F_T/F_N = {s['max_ratio']:.4f}; {s['steps']} steps, "
+          f"{s['step_us']:.1f} us/step ({s['ns_per_dof_step']:.1f} ns per DOF-step), "
+          f"wall {time.perf_counter() - t0:.1f} s")
+    print(f"wrote {out}/summary.json, timeseries.npz, interface.npz, ratio_vs_U.png")
+    return 0
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="skfric", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+    _add_run_parser(sub)
+    args = parser.parse_args(argv)
+    try:
+        if args.command == "run":
+            return _run(args)
+    except ValueError as err:  # invalid parameters: a clear message, no traceback
+        parser.exit(2, f"skfric {args.command}: error: {err}\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,38 @@
+"""The command line: a tiny run writes its folder; bad input exits with a clear message."""
+
+import json
+
+import numpy as np
+import pytest
+
+from skfric import Result
+from skfric.cli import main
+
+
+def test_run_writes_summary_series_and_plot(tmp_path, capsys):
+    out = tmp_path / "run"
+    rc = main(["run", "--L", "0.2", "--W", "0.2", "--p-ext", "0.01", "--u-end", "2e-5",
+               "--record-du", "2e-6", "--out", str(out), "--quiet", "--snapshot-u", "1e-5"])
+    assert rc == 0
+    summary = json.loads((out / "summary.json").read_text())
+    for key in ("mu_m", "mu_m_first", "params", "versions", "steps", "dt", "wall_s"):
+        assert key in summary
+    assert summary["params"]["geometry"]["L"] == 0.2
+    assert summary["params"]["loading"]["p_ext"] == 0.01
+    assert summary["versions"]["scikit-fem"] != "not installed"
+    result = Result.load(out)
+    assert result.series["U"][-1] >= 2e-5
+    assert np.all(np.diff(result.series["U"]) > 0)
+    assert result.interface["p"].shape == (1, result.interface["x"].size)
+    assert (out / "ratio_vs_U.png").stat().st_size > 5000
+    assert "mu_M per cycle" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("flag, value, name", [("--p-ext", "-0.1", "p_ext"),
+                                               ("--dx", "0.3", "dx"),
+                                               ("--preset", "nope", "preset")])
+def test_bad_input_exits_with_the_parameter_name(flag, value, name, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["run", flag, value, "--u-end", "1e-5", "--quiet"])
+    assert exc.value.code == 2
+    assert name in capsys.readouterr().err
