@@ -116,7 +116,7 @@ def precursor_length(U, p_ext, L, alpha=ALPHA, params: ModelParams = PAPER):
         elif f(L[idx]) <= 0.0:
             res[idx] = L[idx]
         else:
-            res[idx] = brentq(f, 0.0, L[idx], xtol=1e-15 * L[idx], rtol=4e-16)
+            res[idx] = brentq(f, 0.0, L[idx], xtol=1e-15 * L[idx], rtol=4 * np.finfo(float).eps)
     return out(res)
 
 
