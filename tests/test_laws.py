@@ -217,7 +217,8 @@ def test_kernel_over_random_inputs(law, rng):
         else:
             assert not law.state_names  # rate-state never sticks for w > 0
             assert a[k] * law.mu_static >= w[k]  # stick only within the static strength
-            assert mu <= law.mu_static
+            # the coefficient the stick traction m w / dt mobilises
+            assert mu == pytest.approx(w[k] / a[k], rel=1e-15)
 
 
 def test_traction_never_points_along_the_slip(rng):
