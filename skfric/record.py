@@ -16,6 +16,9 @@ SERIES = (
     "friction_dissipation", "contact_dissipation",
 )
 
+#: Column index of each time-series name in a recorded row.
+COLUMN = {name: k for k, name in enumerate(SERIES)}
+
 #: Interface fields stored in snapshots, each of shape (n_bottom,).
 SNAPSHOT_FIELDS = ("p", "sigma_fric", "fric_over_p", "slip_speed", "slip", "vx", "vy")
 

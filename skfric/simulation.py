@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -12,7 +13,7 @@ from .loop import ContactLoop, stable_dt
 from .mesh import build_mesh, pressure_load
 from .params import SimulationParams
 from .presets import VE_OVER_VROD
-from .record import Recorder, peaks_before_drops
+from .record import COLUMN, Recorder, peaks_before_drops
 from .results import Result, versions
 
 
@@ -65,7 +66,8 @@ class Simulation:
         return max(1, int(round(self.params.record_du / (self.params.loading.v_rod * self.dt))))
 
     def run(self, out: str | Path | None = None, progress: bool = False,
-            drop: float = 0.01) -> Result:
+            drop: float = 0.01, observers: Sequence[Callable[["Simulation"], None]] = ()
+            ) -> Result:
         """Relax under the load, then push with the rod up to ``u_end``.
 
         Parameters
@@ -76,6 +78,10 @@ class Simulation:
             Show a progress bar with U and F_T/F_N.
         drop : float
             Smallest fall of F_T/F_N that counts as a slip event for ``mu_m``.
+        observers : sequence of callables
+            Each is called as ``observer(simulation)`` after every record of the loading
+            stage (to write VTK frames, checkpoints, ...); it may read ``simulation.loop``,
+            ``simulation.recorder`` and ``simulation.block`` but must not change them.
 
         Raises
         ------
@@ -101,8 +107,8 @@ class Simulation:
                 done = loop.advance(n)
                 loop_s += time.perf_counter() - t1
                 row = rec.record(loop)
-                kinetic, elastic = row[9], row[10]
-                works = abs(row[12]) + abs(row[13]) + energy0
+                kinetic, elastic = row[COLUMN["kinetic"]], row[COLUMN["elastic"]]
+                works = abs(row[COLUMN["rod_work"]]) + abs(row[COLUMN["pressure_work"]]) + energy0
                 if done < n or not np.isfinite(kinetic + elastic):
                     status = "blew-up"
                 elif kinetic + elastic > 100.0 * works + 1e-300:
@@ -115,8 +121,10 @@ class Simulation:
                 while pending and loop.rod_displacement >= pending[0]:
                     pending.pop(0)
                     rec.snapshot(loop)
+                for observer in observers:
+                    observer(self)
                 bar.update(min(loop.rod_displacement, p.u_end) - bar.n)
-                bar.set_postfix_str(f"F_T/F_N={row[4]:.4f}", refresh=False)
+                bar.set_postfix_str(f"F_T/F_N={row[COLUMN['ratio']]:.4f}", refresh=False)
         except KeyboardInterrupt:
             status, message = "interrupted", "interrupted by the user"
         finally:
