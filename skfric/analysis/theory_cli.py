@@ -1,0 +1,184 @@
+"""``skfric theory``: the simplified-model predictions, and optionally 1D runs beside them.
+
+Wire into ``skfric/cli.py`` with::
+
+    from .analysis import theory_cli
+    theory_cli.add_parser(sub)                  # next to _add_run_parser(sub)
+    ...
+    if args.command == "theory":
+        return theory_cli.main(args)
+
+It also runs alone: ``python -m skfric.analysis.theory_cli --model large-l --L 4 --p-ext 0.012``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+
+import numpy as np
+
+from . import large_l, large_w, otsuki2013
+from .common import CORRECTED, PAPER
+
+_MODULES = {"large-l": large_l, "large-w": large_w, "otsuki2013": otsuki2013}
+_DEFAULT_ALPHA = {"large-l": large_l.ALPHA_A, "large-w": large_w.ALPHA_B,
+                  "otsuki2013": otsuki2013.ALPHA}
+_PARAMS = {"iwashita2023": PAPER, "iwashita2023-corrected": CORRECTED}
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    """Add the ``theory`` subcommand to an argparse ``subparsers`` object; return it."""
+    p = subparsers.add_parser(
+        "theory", help="simplified-model theory: A_c/A_0 and mu_M (and 1D runs)",
+        description="Critical precursor area A_c/A_0 and macroscopic static friction "
+        "coefficient mu_M of the paper's simplified models: exact (implicit equation / closed "
+        "form) and the printed small-area asymptotics. large-l: eqs. (4)-(7); large-w: eqs. "
+        "(11)-(13); otsuki2013: Supplementary Note 3. Dimensionless (H = rho = E = 1). "
+        "With --simulate, also the 1D simulator of the model.")
+    p.add_argument("--model", choices=tuple(_MODULES), default="large-l",
+                   help="which simplified model (default large-l)")
+    p.add_argument("--L", type=float, default=4.0,
+                   help="block length L/H (large-l, otsuki2013; default 4)")
+    p.add_argument("--W", type=float, default=4.0,
+                   help="block width W/H (large-w; default 4)")
+    p.add_argument("--p-ext", type=float, nargs="+", default=[0.012],
+                   help="external pressure(s) P_ext/E (default 0.012)")
+    p.add_argument("--alpha", type=float, default=None,
+                   help="thickness parameter (default: 0.2 for large-l/large-w, 0.05 for "
+                        "otsuki2013, the paper's values)")
+    p.add_argument("--preset", choices=tuple(_PARAMS), default="iwashita2023",
+                   help="material/friction parameters (default: the paper's)")
+    p.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    p.add_argument("--simulate", action="store_true",
+                   help="also run the 1D simulator (first cycle) and print it side by side")
+    p.add_argument("--dx", type=float, default=1.0 / 40.0,
+                   help="1D element length for --simulate (default 1/40)")
+    p.add_argument("--n-events", type=int, default=1,
+                   help="bulk slips to simulate with --simulate (default 1)")
+    p.add_argument("--plot", default=None,
+                   help="write a figure of the model's curves (PNG/PDF/SVG) to this path")
+    return p
+
+
+def predict(model: str, p_ext, size: float, alpha: float, params=PAPER) -> list[dict]:
+    """The theory numbers printed by the command, one dict per pressure."""
+    mod = _MODULES[model]
+    rows = []
+    for p in np.atleast_1d(p_ext):
+        p = float(p)
+        raw = float(mod.critical_area(p, size, alpha, params, clip=False))
+        row = {
+            "model": model, "size": size, "p_ext": p, "alpha": alpha,
+            "area_c": float(mod.critical_area(p, size, alpha, params)),
+            "area_c_unclipped": raw,
+            "whole_interface_slips": raw > 1.0,
+            "area_c_asymptotic": float(mod.critical_area_asymptotic(p, size, alpha, params)),
+            "mu_m": float(mod.mu_m(p, size, alpha, params)),
+            "mu_m_asymptotic": float(mod.mu_m_asymptotic(p, size, alpha, params)),
+        }
+        if model == "otsuki2013":
+            row["area_c_limit"] = float(otsuki2013.critical_area_limit(p, size, alpha, params))
+            row["mu_m_force_balance"] = float(otsuki2013.mu_m_force_balance(p, size, alpha,
+                                                                            params))
+        rows.append(row)
+    return rows
+
+
+def _simulate(model, p, size, alpha, params, dx, n_events):
+    from . import sim1d
+
+    t0 = time.perf_counter()
+    run = sim1d.run_model(model, p, size, alpha, dx=dx, params=params, n_events=n_events)
+    wall = time.perf_counter() - t0
+    out = {"sim_wall_s": wall, "sim_steps": run.steps, "sim_dt": run.dt,
+           "sim_stopped": run.stopped}
+    if run.events:
+        e = run.events[0]
+        out.update(sim_area_c=e.area_c, sim_area_c_slow=e.area_c_slow, sim_mu_m=e.mu_m,
+                   sim_onset_u=e.onset_u, sim_mu_m_cycles=[ev.mu_m for ev in run.events])
+    return out
+
+
+def _table(rows, simulate) -> str:
+    head = ["P_ext", "A_c/A_0", "asympt.", "mu_M", "asympt."]
+    extra = "otsuki2013" == rows[0]["model"]
+    if extra:
+        head += ["A_c limit", "mu_M force bal."]
+    if simulate:
+        head += ["sim A_c (v<=v_c)", "sim A_c (v<=3V)", "sim mu_M", "wall s"]
+    lines = ["  ".join(f"{h:>16}" for h in head)]
+    for r in rows:
+        vals = [f"{r['p_ext']:.4g}", f"{r['area_c']:.5f}" + ("*" if r["whole_interface_slips"]
+                                                            else ""),
+                f"{r['area_c_asymptotic']:.5f}", f"{r['mu_m']:.5f}",
+                f"{r['mu_m_asymptotic']:.5f}"]
+        if extra:
+            vals += [f"{r['area_c_limit']:.5f}", f"{r['mu_m_force_balance']:.5f}"]
+        if simulate:
+            if "sim_mu_m" in r:
+                vals += [f"{r['sim_area_c']:.5f}", f"{r['sim_area_c_slow']:.5f}",
+                         f"{r['sim_mu_m']:.5f}", f"{r['sim_wall_s']:.1f}"]
+            else:
+                vals += ["no slip", "", "", f"{r['sim_wall_s']:.1f}"]
+        lines.append("  ".join(f"{v:>16}" for v in vals))
+    if any(r["whole_interface_slips"] for r in rows):
+        lines.append("* A_c/A_0 > 1 from the equation: the whole interface slips "
+                     "quasi-statically; clipped to 1, mu_M = mu_S.")
+    return "\n".join(lines)
+
+
+def main(args) -> int:
+    """Run the ``theory`` subcommand from parsed ``args``; return the exit status.
+
+    Invalid values raise ``ValueError`` (``skfric.cli`` turns it into a usage error).
+    """
+    model = args.model
+    params = _PARAMS[args.preset]
+    size = args.W if model == "large-w" else args.L
+    alpha = _DEFAULT_ALPHA[model] if args.alpha is None else args.alpha
+    if alpha <= 0 or not np.isfinite(alpha):
+        raise ValueError(f"alpha = {alpha:g} is outside the allowed range (0, inf)")
+    if args.n_events < 1:
+        raise ValueError(f"n_events = {args.n_events} is outside the allowed range: "
+                         "integers >= 1")
+    rows = predict(model, args.p_ext, size, alpha, params)
+    if args.simulate:
+        for r in rows:
+            r.update(_simulate(model, r["p_ext"], size, alpha, params, args.dx,
+                               args.n_events))
+    if args.json:
+        print(json.dumps(rows, indent=2))
+    else:
+        name = "W/H" if model == "large-w" else "L/H"
+        print(f"skfric theory: model {model}, {name} = {size / params.H:g}, alpha = {alpha:g}, "
+              f"preset {args.preset}")
+        print(_table(rows, args.simulate))
+    if args.plot:
+        from .plots import model_figure
+        sizes = sorted({1.0, 2.0, 4.0, 8.0, float(size)})
+        marks = [(r["p_ext"], size, r["sim_mu_m"], r["sim_area_c_slow"])
+                 for r in rows if "sim_mu_m" in r]
+        model_figure(model, args.plot, alpha=alpha, sizes=sizes, params=params, marks=marks)
+        if not args.json:
+            print(f"wrote {args.plot}")
+    return 0
+
+
+def _standalone(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m skfric.analysis.theory_cli")
+    sub = parser.add_subparsers(dest="command")
+    add_parser(sub)
+    argv = list(sys.argv[1:] if argv is None else argv)
+    args = parser.parse_args(["theory", *argv])
+    try:
+        return main(args)
+    except ValueError as err:
+        parser.exit(2, f"skfric theory: error: {err}\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(_standalone())
