@@ -1,0 +1,35 @@
+"""Acceptance runs of the 1D simulators at dx = H/40 and their convergence (slow: minutes).
+
+Run with ``NUMBA_NUM_THREADS=1 python -m pytest -m slow tests/test_analysis_slow.py``. The
+numbers and wall times are tabulated in docs/analysis.md
+(``python -m skfric.analysis.validate --table --convergence``).
+"""
+
+import pytest
+
+from skfric.analysis import validate
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.mark.parametrize("model, size, p_ext", validate.ACCEPTANCE)
+def test_first_cycle_reproduces_eq_4_and_6_at_h40(model, size, p_ext):
+    row = validate.run_case(model, size, p_ext, dx=1 / 40)
+    assert abs(row["err_mu_m"]) < 0.03, row
+    # the precursor before its final runaway (largest area while every speed <= 3 V_rod)
+    assert abs(row["err_area_c_slow"]) < 0.05, row
+    # the issue's definition (every speed <= v_c) also counts the dynamic growth of the front
+    # before the speed reaches v_c: measured 18-24 % above A_c, resolution-independent
+    # (docs/analysis.md); pinned here so that a change in it is noticed
+    assert 0.10 < row["err_area_c"] < 0.30, row
+
+
+@pytest.mark.parametrize("model, size, p_ext", validate.CONVERGENCE)
+def test_grid_and_time_step_convergence(model, size, p_ext):
+    h40 = validate.run_case(model, size, p_ext, dx=1 / 40)
+    h80 = validate.run_case(model, size, p_ext, dx=1 / 80)
+    dt2 = validate.run_case(model, size, p_ext, dx=1 / 40, safety=0.25)
+    for key, tol_dx, tol_dt in (("mu_m", 0.01, 0.002), ("area_c_slow", 0.04, 0.01),
+                                ("area_c", 0.04, 0.01)):
+        assert h80[key] == pytest.approx(h40[key], rel=tol_dx), (key, h40, h80)
+        assert dt2[key] == pytest.approx(h40[key], rel=tol_dt), (key, h40, dt2)
