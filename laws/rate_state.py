@@ -36,6 +36,10 @@ balance has exactly one root in ``[0, w]`` whatever ``alpha`` (a coupled implici
 could make ``g`` non-monotone for velocity-weakening parameters and large steps), and the exact
 state update is unconditionally stable (the new ``theta``, or ``ln theta`` for the slip law,
 is a convex combination of the old one and the steady state).
+
+A node out of contact (``N = 0``, so ``alpha = 0``) moves at ``s = w`` and its state evolves
+as if it slipped at that speed: on landing again it carries contacts as young as
+``D_c / w`` rather than its age before lift-off.
 """
 
 from __future__ import annotations
@@ -50,10 +54,11 @@ from .base import FrictionLaw, check_array, slip_kernel
 
 #: Evolution laws and the number that encodes them in the kernel's parameter rows.
 EVOLUTION_LAWS = {"ageing": 0.0, "slip": 1.0}
-_AGEING, _SLIP = 0.0, 1.0
+_SLIP = EVOLUTION_LAWS["slip"]
 
-# Relative width of the bracket at which the root is taken as found: a few ulps.
-_REL_TOL = 4.0 * np.finfo(float).eps
+# The speed solve stops at a residual |g| <= _REL_TOL w or a bracket narrower than
+# _REL_TOL times its right end: a few ulps, what the round-off of g allows.
+_REL_TOL = 8.0 * np.finfo(float).eps
 _MAX_ITER = 200
 
 

@@ -488,9 +488,15 @@ def test_swapping_the_law_changes_only_the_law_argument():
         assert np.array_equal(sim.matrices.K.data, ref.matrices.K.data)
         # dt comes from an ARPACK eigenvalue with a random start: equal to round-off
         assert sim.dt == pytest.approx(ref.dt, rel=1e-12)
-        assert sim.loop.law_state.shape == (len(sim.params.law.state_names), ref.block.bottom_nodes.size)
-    assert len(kernels.advance.signatures) == 1
-    assert len(kernels.advance.overloads) == 1
+        n_state = len(sim.params.law.state_names)
+        assert sim.loop.law_state.shape == (n_state, ref.block.bottom_nodes.size)
+    # every step kernel that takes a slip kernel was compiled once, for all the laws
+    # (found by signature, so that this holds whatever the loop's kernels are called)
+    loops = [f for f in vars(kernels).values() if hasattr(f, "signatures")
+             and any(laws.SLIP_KERNEL_TYPE in sig for sig in f.signatures)]
+    assert loops
+    for loop_kernel in loops:
+        assert len(loop_kernel.signatures) == 1 and len(loop_kernel.overloads) == 1
     # the laws acted: different tractions after the same steps
     t = {name: np.abs(sim.loop.traction).sum() for name, sim in runs.items()}
     assert t["frictionless"] == 0.0 and t["velocity-weakening"] > 0 and t["rate-state"] > 0
