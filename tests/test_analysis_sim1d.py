@@ -202,11 +202,13 @@ def test_theory_command_json(capsys):
 
 def test_theory_command_table_simulate_and_plot(capsys, tmp_path):
     out = tmp_path / "theory.png"
+    paper = tmp_path / "fig2_3.png"
     assert theory_cli.main(_cli(["--model", "large-w", "--W", "2", "--p-ext", "0.001", "0.02",
-                                 "--simulate", "--dx", "0.1", "--plot", str(out)])) == 0
+                                 "--simulate", "--dx", "0.1", "--plot", str(out),
+                                 "--paper-figure", str(paper)])) == 0
     text = capsys.readouterr().out
     assert "whole interface slips" in text and "sim mu_M" in text
-    assert out.stat().st_size > 1000
+    assert out.stat().st_size > 1000 and paper.stat().st_size > 1000
 
 
 def test_theory_command_otsuki_columns(capsys):

@@ -8,6 +8,7 @@
 * :mod:`.fit` -- least-squares fit of the thickness parameter to ``(P_ext, mu_M)`` data;
 * :mod:`.sim1d` -- explicit 1D simulators of the three models with the ``laws`` kernels;
 * :mod:`.checks` -- the algebra checks (closed forms, asymptotic limits);
+* :mod:`.validate` -- the validation runs tabulated in docs/analysis.md;
 * :mod:`.plots`, :mod:`.theory_cli` -- figures and the ``skfric theory`` command.
 """
 

@@ -70,20 +70,20 @@ def theory_figure(path=None, *, alpha: float = 0.2, sizes=SIZES, p_range=P_RANGE
     p = np.linspace(*p_range, 200)
     fig = Figure(figsize=(9, 7), layout="constrained")
     axes = fig.subplots(2, 2)
-    specs = (("large-l", "L/H = {:g}", "(b) large-L model, W/H = 1", "(c)"),
-             ("large-w", "W/H = {:g}", "(c) large-W model, L/H = 1", "(d)"))
-    for col, (model, fmt, title, _) in enumerate(specs):
+    specs = (("large-l", "L/H = {:g}", "large-L model, W/H = 1", "2(b)", "3(c)"),
+             ("large-w", "W/H = {:g}", "large-W model, L/H = 1", "2(c)", "3(d)"))
+    for col, (model, fmt, title, fig_mu, fig_area) in enumerate(specs):
         mod = _MODULES[model]
         ax = axes[0, col]
         _lines(ax, mod, "mu_m", sizes, alpha, params, p, "-", fmt)
         _friction_guides(ax, params)
         ax.set_ylabel(r"$\mu_M$")
-        ax.set_title(f"Fig. 2{title[1]} {title[4:]}", fontsize=9)
+        ax.set_title(f"Fig. {fig_mu}: {title}", fontsize=9)
         ax = axes[1, col]
         _lines(ax, mod, "area", sizes, alpha, params, p, "-", fmt)
         ax.set_ylabel(r"$A_c/A_0$")
         ax.set_ylim(0, 1.05)
-        ax.set_title(f"Fig. 3{'c' if col == 0 else 'd'} {title[4:]}", fontsize=9)
+        ax.set_title(f"Fig. {fig_area}: {title}", fontsize=9)
         for ax in axes[:, col]:
             ax.set_xlabel(r"$P_\mathrm{ext}/E$")
         axes[0, col].legend(fontsize=7, ncol=2)

@@ -490,8 +490,7 @@ def simulate(chain: Chain, params: ModelParams = PAPER, law=None, *, safety: flo
     n_events : int
         Stop when this many bulk slips have ended (``>= 1``).
     u_end, t_end : float or None
-        Also stop at this rod displacement / time (default: no limit other than
-        ``t_end = 50 x`` the theoretical time of the first slip... see Notes).
+        Also stop at this rod displacement / time (see Notes for the default).
     record_dt : float
         Time between two rows of the time series (rounded to whole steps).
     quiet_time : float or None
@@ -584,8 +583,8 @@ def simulate(chain: Chain, params: ModelParams = PAPER, law=None, *, safety: flo
         t_wall = time.perf_counter()
         done = advance_1d(n_steps, stride, dt, t, chain.mass, chain.k_el, chain.c_el,
                           chain.k_gnd, chain.c_gnd, chain.normal, chain.driven, params.v_rod,
-                          0.0, u, v, v_new, law.slip, lp, ls, v_slip, v_fast, v_quasi, inv_fn, inv_len,
-                          chain.ds, rec, mu_out)
+                          0.0, u, v, v_new, law.slip, lp, ls, v_slip, v_fast, v_quasi, inv_fn,
+                          inv_len, chain.ds, rec, mu_out)
         wall += time.perf_counter() - t_wall
         steps += done
         t += done * dt

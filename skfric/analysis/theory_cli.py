@@ -60,6 +60,10 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                    help="bulk slips to simulate with --simulate (default 1)")
     p.add_argument("--plot", default=None,
                    help="write a figure of the model's curves (PNG/PDF/SVG) to this path")
+    p.add_argument("--paper-figure", default=None,
+                   help="write the theory lines of the paper's Figs. 2(b,c) and 3(c,d) "
+                        "(large-L and large-W models, L/H and W/H in 1, 2, 4, 8; alpha from "
+                        "--alpha, default 0.2) to this path")
     return p
 
 
@@ -164,6 +168,12 @@ def main(args) -> int:
         model_figure(model, args.plot, alpha=alpha, sizes=sizes, params=params, marks=marks)
         if not args.json:
             print(f"wrote {args.plot}")
+    if args.paper_figure:
+        from .plots import theory_figure
+        theory_figure(args.paper_figure, alpha=0.2 if args.alpha is None else args.alpha,
+                      params=params)
+        if not args.json:
+            print(f"wrote {args.paper_figure}")
     return 0
 
 
