@@ -338,8 +338,9 @@ def test_rate_state_never_sticks_exactly_and_survives_extreme_inputs():
 def test_rate_state_block_slides_at_steady_state_friction():
     """Velocity-strengthening rate-state (a > b) in the core loop, nearly rigid block: after
     60 D_c of sliding every node moves at V_rod, and F_T/F_N = mu_ss(V_rod)
-    = mu0 + (a - b) ln(V_rod / v0). The transient left decays as exp(-U / D_c); the
-    measured mismatch is ~1e-10, so 1e-6 is a loose bound."""
+    = mu0 + (a - b) ln(V_rod / v0). The transient left decays as exp(-U / D_c) = exp(-60),
+    and a block translating at constant speed has neither inertial nor viscous forces; the
+    measured mismatch is ~1e-13, so 1e-9 leaves room for round-off over 1e4 steps."""
     v_rod = 2e-5
     mu_ss = 0.3 + 0.01 * math.log(0.1)
     ratio = {}
@@ -347,7 +348,7 @@ def test_rate_state_block_slides_at_steady_state_friction():
         law = RateState(a=0.02, b=0.01, d_c=1e-5, v0=10 * v_rod, mu0=0.3, evolution=evolution)
         r = skfric.run(small_params(law, material=Material(E=100.0), v_rod=v_rod, u_end=6e-4))
         ratio[evolution] = r.series["ratio"]
-        assert r.series["ratio"][-1] == pytest.approx(mu_ss, rel=1e-6)
+        assert r.series["ratio"][-1] == pytest.approx(mu_ss, rel=1e-9)
     # healing during the relaxation (rod free, ~19 time units at rest) raises the first peak
     # of the ageing law well above that of the slip law, which does not heal at rest
     assert ratio["ageing"].max() > ratio["slip"].max() + 0.005
