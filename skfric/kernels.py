@@ -1,6 +1,6 @@
 """numba kernels of the explicit contact loop.
 
-One call of :func:`advance` performs ``n_steps`` steps of the central-difference scheme
+One call of :func:`advance_csr` or :func:`advance_stencil` performs ``n_steps`` steps of the central-difference scheme
 (velocity at half steps, viscous force at the previous half step)::
 
     v*        = v^{n-1/2} + dt M^-1 (f_ext - K u^n - C v^{n-1/2})
@@ -18,8 +18,10 @@ The kernel also accumulates the work of every force with the mid-step velocity
 ``E^{n+1/2} = 1/2 v M v + 1/2 u^{n+1} K u^n`` the budget then closes to round-off:
 ``dE = W_rod + W_pressure + W_friction + W_contact - D_viscous``.
 
-The kernel is compiled once for all friction laws (they arrive as first-class functions) and
-cached on disk by numba.
+The two step kernels differ only in how they compute ``K u`` and ``C v``: a 3x3-block CSR
+product (any mesh) or the structured-grid stencil of :mod:`skfric.stencil` (the box, no
+stored matrix). Each is compiled once for all friction laws (they arrive as first-class
+functions) and cached on disk by numba.
 """
 
 from __future__ import annotations
@@ -30,6 +32,11 @@ from numba import types
 
 from laws import SLIP_KERNEL_TYPE
 
+# The step kernels are non-parallel functions that call parallel ones. Loading them from
+# numba's cache links against the thread scheduler's symbols ("allocate_sched"), which exist
+# only once the threading layer is up, so start it before the eager compilations below.
+numba.np.ufunc.parallel._launch_threads()
+
 #: Indices of the energy accumulator.
 W_ROD, W_PRESSURE, D_VISCOUS, W_FRICTION, W_CONTACT = range(5)
 N_ENERGY = 5
@@ -39,10 +46,11 @@ _u4 = types.uint32[::1]
 _i8 = types.int64[::1]
 _f8_2d = types.float64[:, :]
 _f8_blocks = types.float64[:, ::1]
+_f8_4d = types.float64[:, :, :, ::1]
+_b1_2d = types.boolean[:, ::1]
 
-ADVANCE_SIGNATURE = types.int64(
-    types.int64, types.float64, types.float64,  # n_steps, dt, t0
-    _u4, _u4, _f8_blocks, _f8_blocks,  # 3x3-block CSR: indptr, indices, K and C blocks
+#: Arguments shared by both step kernels, after their operator arrays.
+_STATE_ARGS = (
     _f8, _f8,  # inverse lumped mass, external force
     _f8, _f8, _f8, _f8, _f8,  # u, v (updated), work arrays: ku, cv, v_new
     _i8, SLIP_KERNEL_TYPE, _f8_2d, _f8_2d,  # bottom nodes, slip kernel, law params, law state
@@ -50,99 +58,173 @@ ADVANCE_SIGNATURE = types.int64(
     _i8, _f8, types.float64, types.boolean, _f8,  # rod DOFs, rod u0, v_rod, rod on, rod force
     _f8,  # energy accumulator (N_ENERGY,)
 )
+_STEP_ARGS = (types.int64, types.float64, types.float64)  # n_steps, dt, t0
+
+#: ``advance_csr``: 3x3-block CSR operator (indptr, indices, K blocks, C blocks).
+CSR_SIGNATURE = types.int64(*_STEP_ARGS, _u4, _u4, _f8_blocks, _f8_blocks, *_STATE_ARGS)
+
+#: ``advance_stencil``: structured-grid operator (see :mod:`skfric.stencil`).
+STENCIL_SIGNATURE = types.int64(*_STEP_ARGS, _f8_4d, _f8_4d, _i8, _b1_2d, _i8, _i8, _i8,
+                                *_STATE_ARGS)
+
+
+@numba.njit(cache=True, inline="always")
+def _node_forces(kb, cb, u, v, j, k, c):
+    """Add the 3x3 blocks ``kb @ u[j:j+3]`` to ``k`` and ``cb @ v[j:j+3]`` to ``c``."""
+    u0, u1, u2 = u[j], u[j + 1], u[j + 2]
+    v0, v1, v2 = v[j], v[j + 1], v[j + 2]
+    k[0] += kb[0] * u0 + kb[1] * u1 + kb[2] * u2
+    k[1] += kb[3] * u0 + kb[4] * u1 + kb[5] * u2
+    k[2] += kb[6] * u0 + kb[7] * u1 + kb[8] * u2
+    c[0] += cb[0] * v0 + cb[1] * v1 + cb[2] * v2
+    c[1] += cb[3] * v0 + cb[4] * v1 + cb[5] * v2
+    c[2] += cb[6] * v0 + cb[7] * v1 + cb[8] * v2
+
+
+@numba.njit(cache=True, inline="always")
+def _store(node, k, c, minv, f_ext, v, dt, ku, cv, v_new):
+    """Store ``K u``, ``C v`` of a node and its trial velocity."""
+    for a in range(3):
+        i = 3 * node + a
+        ku[i] = k[a]
+        cv[i] = c[a]
+        v_new[i] = v[i] + dt * minv[i] * (f_ext[i] - k[a] - c[a])
 
 
 @numba.njit(cache=True, parallel=True)
-def block_forces(indptr, indices, kblocks, cblocks, minv, f_ext, u, v, dt, ku, cv, v_new):
+def csr_forces(indptr, indices, kblocks, cblocks, minv, f_ext, u, v, dt, ku, cv, v_new):
     """``ku = K u``, ``cv = C v`` and the trial velocity, one node (3x3 block row) at a time.
 
     K and C share one block pattern, so the indices are read once for both matrices.
     """
     for node in numba.prange(indptr.size - 1):
-        k0 = k1 = k2 = c0 = c1 = c2 = 0.0
-        for k in range(indptr[node], indptr[node + 1]):
-            j = 3 * indices[k]
-            u0, u1, u2 = u[j], u[j + 1], u[j + 2]
-            v0, v1, v2 = v[j], v[j + 1], v[j + 2]
-            kb = kblocks[k]
-            cb = cblocks[k]
-            k0 += kb[0] * u0 + kb[1] * u1 + kb[2] * u2
-            k1 += kb[3] * u0 + kb[4] * u1 + kb[5] * u2
-            k2 += kb[6] * u0 + kb[7] * u1 + kb[8] * u2
-            c0 += cb[0] * v0 + cb[1] * v1 + cb[2] * v2
-            c1 += cb[3] * v0 + cb[4] * v1 + cb[5] * v2
-            c2 += cb[6] * v0 + cb[7] * v1 + cb[8] * v2
-        i = 3 * node
-        ku[i], ku[i + 1], ku[i + 2] = k0, k1, k2
-        cv[i], cv[i + 1], cv[i + 2] = c0, c1, c2
-        v_new[i] = v[i] + dt * minv[i] * (f_ext[i] - k0 - c0)
-        v_new[i + 1] = v[i + 1] + dt * minv[i + 1] * (f_ext[i + 1] - k1 - c1)
-        v_new[i + 2] = v[i + 2] + dt * minv[i + 2] * (f_ext[i + 2] - k2 - c2)
+        k = np.zeros(3)
+        c = np.zeros(3)
+        for q in range(indptr[node], indptr[node + 1]):
+            _node_forces(kblocks[q], cblocks[q], u, v, 3 * indices[q], k, c)
+        _store(node, k, c, minv, f_ext, v, dt, ku, cv, v_new)
 
 
-@numba.njit(ADVANCE_SIGNATURE, cache=True)
-def advance(n_steps, dt, t0, indptr, indices, kblocks, cblocks, minv, f_ext, u, v, ku, cv, v_new,
-            bottom_nodes, slip, law_params, law_state, normal, traction, speed,
-            rod_dofs, rod_u0, v_rod, rod_on, rod_force, energy):
-    """Advance ``n_steps`` steps in place; return the number of steps done.
+@numba.njit(cache=True, parallel=True)
+def stencil_forces(k_blocks, c_blocks, offsets, neighbours, node_type, boundary_nodes, shape,
+                   minv, f_ext, u, v, dt, ku, cv, v_new):
+    """Same results as :func:`csr_forces` from the per-type stencils of :mod:`skfric.stencil`.
 
-    Stops early (returning the step count so far) when a velocity becomes non-finite.
+    Pass 1 runs over each interior z-plane as one contiguous range of nodes with the interior
+    stencil (no branches, no index arrays); the few boundary nodes inside those ranges get
+    wrong values there, which pass 2 overwrites with their own type's stencil.
     """
-    ndof = u.size
-    n_bottom = bottom_nodes.size
-    n_rod = rod_dofs.size
+    nx, ny, nz = shape[0], shape[1], shape[2]
+    kin = k_blocks[13].reshape(27, 9)
+    cin = c_blocks[13].reshape(27, 9)
+    for iz in numba.prange(1, nz - 1):
+        for node in range((iz * nx + 1) * ny + 1, (iz * nx + nx - 1) * ny - 1):
+            k = np.zeros(3)
+            c = np.zeros(3)
+            for o in range(27):
+                _node_forces(kin[o], cin[o], u, v, 3 * (node + offsets[o]), k, c)
+            _store(node, k, c, minv, f_ext, v, dt, ku, cv, v_new)
+    for q in numba.prange(boundary_nodes.size):
+        node = boundary_nodes[q]
+        t = node_type[node]
+        k = np.zeros(3)
+        c = np.zeros(3)
+        for o in range(27):
+            if neighbours[t, o]:
+                _node_forces(k_blocks[t, o].reshape(9), c_blocks[t, o].reshape(9), u, v,
+                             3 * (node + offsets[o]), k, c)
+        _store(node, k, c, minv, f_ext, v, dt, ku, cv, v_new)
+
+
+@numba.njit(cache=True)
+def constrain_and_update(dt, t, minv, f_ext, u, v, cv, v_new, bottom_nodes, slip, law_params,
+                         law_state, normal, traction, speed, rod_dofs, rod_u0, v_rod, rod_on,
+                         rod_force, energy):
+    """Rod, contact and friction corrections of ``v_new``, the works, and ``u, v`` update.
+
+    Returns False when the state became non-finite.
+    """
+    # Rigid rod: prescribed y-displacement at the rod nodes.
+    if rod_on:
+        for r in range(rod_dofs.size):
+            d = rod_dofs[r]
+            vr = (rod_u0[r] + v_rod * (t + dt) - u[d]) / dt
+            force = (vr - v_new[d]) / (dt * minv[d])
+            rod_force[r] = force
+            energy[W_ROD] += dt * 0.5 * (vr + v[d]) * force
+            v_new[d] = vr
+    # Bottom: unilateral normal contact, then friction through the law.
+    for b in range(bottom_nodes.size):
+        d = 3 * bottom_nodes[b]
+        m = 1.0 / minv[d]
+        vz_trial = v_new[d + 2]
+        vz = vz_trial
+        n_force = 0.0
+        if u[d + 2] + dt * vz_trial < 0.0:
+            vz = -u[d + 2] / dt
+            n_force = m * (vz - vz_trial) / dt
+        v_new[d + 2] = vz
+        wx = v_new[d]
+        wy = v_new[d + 1]
+        w = np.sqrt(wx * wx + wy * wy)
+        s, mu = slip(w, dt * n_force / m, dt, law_params, b, law_state)
+        scale = s / w if w > 0.0 else 0.0
+        vx = wx * scale
+        vy = wy * scale
+        tx = m * (vx - wx) / dt
+        ty = m * (vy - wy) / dt
+        v_new[d] = vx
+        v_new[d + 1] = vy
+        normal[b] = n_force
+        traction[b, 0] = tx
+        traction[b, 1] = ty
+        speed[b] = s
+        energy[W_FRICTION] += 0.5 * dt * ((vx + v[d]) * tx + (vy + v[d + 1]) * ty)
+        energy[W_CONTACT] += 0.5 * dt * (vz + v[d + 2]) * n_force
+    # Work of pressure and viscosity, and the position update.
+    w_pressure = 0.0
+    d_viscous = 0.0
+    for i in range(u.size):
+        vbar = 0.5 * (v_new[i] + v[i])
+        w_pressure += vbar * f_ext[i]
+        d_viscous += vbar * cv[i]
+        v[i] = v_new[i]
+        u[i] += dt * v_new[i]
+    energy[W_PRESSURE] += dt * w_pressure
+    energy[D_VISCOUS] += dt * d_viscous
+    return np.isfinite(d_viscous)
+
+
+@numba.njit(CSR_SIGNATURE, cache=True)
+def advance_csr(n_steps, dt, t0, indptr, indices, kblocks, cblocks, minv, f_ext, u, v, ku, cv,
+                v_new, bottom_nodes, slip, law_params, law_state, normal, traction, speed,
+                rod_dofs, rod_u0, v_rod, rod_on, rod_force, energy):
+    """Advance ``n_steps`` steps in place with the CSR operator; return the steps done.
+
+    Stops early (returning the step count so far) when the state becomes non-finite.
+    """
     for step in range(n_steps):
-        t = t0 + step * dt
-        block_forces(indptr, indices, kblocks, cblocks, minv, f_ext, u, v, dt, ku, cv, v_new)
-        # Rigid rod: prescribed y-displacement at the rod nodes.
-        if rod_on:
-            target_t = t + dt
-            for r in range(n_rod):
-                d = rod_dofs[r]
-                vr = (rod_u0[r] + v_rod * target_t - u[d]) / dt
-                force = (vr - v_new[d]) / (dt * minv[d])
-                rod_force[r] = force
-                energy[W_ROD] += dt * 0.5 * (vr + v[d]) * force
-                v_new[d] = vr
-        # Bottom: unilateral normal contact, then friction through the law.
-        for b in range(n_bottom):
-            d = 3 * bottom_nodes[b]
-            m = 1.0 / minv[d]
-            vz_trial = v_new[d + 2]
-            vz = vz_trial
-            n_force = 0.0
-            if u[d + 2] + dt * vz_trial < 0.0:
-                vz = -u[d + 2] / dt
-                n_force = m * (vz - vz_trial) / dt
-            v_new[d + 2] = vz
-            wx = v_new[d]
-            wy = v_new[d + 1]
-            w = np.sqrt(wx * wx + wy * wy)
-            s, mu = slip(w, dt * n_force / m, dt, law_params, b, law_state)
-            scale = s / w if w > 0.0 else 0.0
-            vx = wx * scale
-            vy = wy * scale
-            tx = m * (vx - wx) / dt
-            ty = m * (vy - wy) / dt
-            v_new[d] = vx
-            v_new[d + 1] = vy
-            normal[b] = n_force
-            traction[b, 0] = tx
-            traction[b, 1] = ty
-            speed[b] = s
-            energy[W_FRICTION] += 0.5 * dt * ((vx + v[d]) * tx + (vy + v[d + 1]) * ty)
-            energy[W_CONTACT] += 0.5 * dt * (vz + v[d + 2]) * n_force
-        # Work of pressure and viscosity, and the position update.
-        w_pressure = 0.0
-        d_viscous = 0.0
-        for i in range(ndof):
-            vbar = 0.5 * (v_new[i] + v[i])
-            w_pressure += vbar * f_ext[i]
-            d_viscous += vbar * cv[i]
-            v[i] = v_new[i]
-            u[i] += dt * v_new[i]
-        energy[W_PRESSURE] += dt * w_pressure
-        energy[D_VISCOUS] += dt * d_viscous
-        if not np.isfinite(d_viscous):
+        csr_forces(indptr, indices, kblocks, cblocks, minv, f_ext, u, v, dt, ku, cv, v_new)
+        if not constrain_and_update(dt, t0 + step * dt, minv, f_ext, u, v, cv, v_new,
+                                    bottom_nodes, slip, law_params, law_state, normal,
+                                    traction, speed, rod_dofs, rod_u0, v_rod, rod_on,
+                                    rod_force, energy):
+            return step + 1
+    return n_steps
+
+
+@numba.njit(STENCIL_SIGNATURE, cache=True)
+def advance_stencil(n_steps, dt, t0, k_blocks, c_blocks, offsets, neighbours, node_type,
+                    boundary_nodes, shape, minv, f_ext, u, v, ku, cv, v_new, bottom_nodes,
+                    slip, law_params, law_state, normal, traction, speed, rod_dofs, rod_u0,
+                    v_rod, rod_on, rod_force, energy):
+    """Advance ``n_steps`` steps in place with the stencil operator; return the steps done."""
+    for step in range(n_steps):
+        stencil_forces(k_blocks, c_blocks, offsets, neighbours, node_type, boundary_nodes,
+                       shape, minv, f_ext, u, v, dt, ku, cv, v_new)
+        if not constrain_and_update(dt, t0 + step * dt, minv, f_ext, u, v, cv, v_new,
+                                    bottom_nodes, slip, law_params, law_state, normal,
+                                    traction, speed, rod_dofs, rod_u0, v_rod, rod_on,
+                                    rod_force, energy):
             return step + 1
     return n_steps

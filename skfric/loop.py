@@ -1,7 +1,7 @@
 """Time stepping of the block: the stable step, relaxation and driven loading.
 
 :class:`ContactLoop` owns the state of a run (``u``, ``v``, ``t``, the law's state variables)
-and the arrays the numba kernel :func:`skfric.kernels.advance` works on. It knows nothing of
+and the arrays the numba step kernels of :mod:`skfric.kernels` work on. It knows nothing of
 recording, files or the command line.
 """
 
@@ -15,6 +15,7 @@ from laws import FrictionLaw
 
 from . import kernels
 from .assembly import Matrices
+from .stencil import Stencil
 
 
 def _largest_eigenvalue(A: sp.csr_matrix, mass: np.ndarray) -> float:
@@ -23,7 +24,10 @@ def _largest_eigenvalue(A: sp.csr_matrix, mass: np.ndarray) -> float:
     sym = sp.diags(s) @ A @ sp.diags(s)
     if A.shape[0] < 200:
         return float(np.linalg.eigvalsh(sym.toarray())[-1])
-    return float(spla.eigsh(sym, k=1, which="LA", tol=1e-6, return_eigenvectors=False)[0])
+    # a fixed start vector makes the step, and so a whole run, reproducible bit for bit
+    start = np.ones(A.shape[0])
+    return float(spla.eigsh(sym, k=1, which="LA", tol=1e-6, v0=start,
+                            return_eigenvectors=False)[0])
 
 
 def stable_dt(matrices: Matrices) -> float:
@@ -47,6 +51,17 @@ def stable_dt(matrices: Matrices) -> float:
     return (np.sqrt(c * c + 4.0 * w2) - c) / w2
 
 
+def _block_csr(matrices: Matrices) -> tuple:
+    """K and C as 3x3-block CSR arrays on their shared pattern (one index per 9 values)."""
+    kb = sp.bsr_matrix(matrices.K, blocksize=(3, 3))
+    cb = sp.bsr_matrix(matrices.C, blocksize=(3, 3))
+    if not (np.array_equal(kb.indptr, cb.indptr) and np.array_equal(kb.indices, cb.indices)):
+        raise ValueError("K and C must share one block sparsity pattern")
+    return (kb.indptr.astype(np.uint32), kb.indices.astype(np.uint32),
+            np.ascontiguousarray(kb.data.reshape(-1, 9), dtype=float),
+            np.ascontiguousarray(cb.data.reshape(-1, 9), dtype=float))
+
+
 class ContactLoop:
     """The evolving state of a block run and the stepping that changes it.
 
@@ -62,6 +77,9 @@ class ContactLoop:
     law : laws.FrictionLaw
     dt : float
     v_rod : float
+    stencil : Stencil or None
+        The structured-grid operator of the box (faster, no stored matrix); None uses the
+        3x3-block CSR form of ``matrices``, which works for any mesh.
 
     Attributes
     ----------
@@ -82,19 +100,17 @@ class ContactLoop:
     """
 
     def __init__(self, matrices: Matrices, f_ext: np.ndarray, bottom_nodes: np.ndarray,
-                 rod_dofs: np.ndarray, law: FrictionLaw, dt: float, v_rod: float):
-        K, C = matrices.K, matrices.C
-        if not (np.array_equal(K.indptr, C.indptr) and np.array_equal(K.indices, C.indices)):
-            raise ValueError("K and C must share one sparsity pattern")
+                 rod_dofs: np.ndarray, law: FrictionLaw, dt: float, v_rod: float,
+                 stencil: Stencil | None = None):
         self.matrices = matrices
-        # 3x3 blocks (one per node pair): the kernel reads one index per 9 values.
-        kb, cb = sp.bsr_matrix(K, blocksize=(3, 3)), sp.bsr_matrix(C, blocksize=(3, 3))
-        if not (np.array_equal(kb.indptr, cb.indptr) and np.array_equal(kb.indices, cb.indices)):
-            raise ValueError("K and C must share one block sparsity pattern")
-        self.indptr = kb.indptr.astype(np.uint32)
-        self.indices = kb.indices.astype(np.uint32)
-        self.kblocks = np.ascontiguousarray(kb.data.reshape(-1, 9), dtype=float)
-        self.cblocks = np.ascontiguousarray(cb.data.reshape(-1, 9), dtype=float)
+        self.stencil = stencil
+        if stencil is None:
+            self._operator = _block_csr(matrices)
+        else:
+            st = stencil
+            self._operator = (st.k_blocks, st.c_blocks, st.offsets, st.neighbours,
+                              st.node_type, st.boundary_nodes, np.array(st.shape, np.int64))
+        ndof = matrices.K.shape[0]
         self.minv = 1.0 / matrices.mass
         self.f_ext = np.ascontiguousarray(f_ext, dtype=float)
         self.bottom_nodes = np.ascontiguousarray(bottom_nodes, dtype=np.int64)
@@ -102,7 +118,6 @@ class ContactLoop:
         self.law = law
         self.dt = float(dt)
         self.v_rod = float(v_rod)
-        ndof = K.shape[0]
         nb = self.bottom_nodes.size
         self.law_params = law.param_array(nb)
         self.law_state = law.initial_state(nb)
@@ -121,11 +136,12 @@ class ContactLoop:
     # ------------------------------------------------------------------ stepping
     def _advance(self, n_steps: int, t0: float, rod_on: bool) -> int:
         ku, cv, v_new = self._work
-        return kernels.advance(
-            n_steps, self.dt, t0, self.indptr, self.indices, self.kblocks, self.cblocks, self.minv,
-            self.f_ext, self.u, self.v, ku, cv, v_new, self.bottom_nodes, self.law.slip,
-            self.law_params, self.law_state, self.normal, self.traction, self.speed,
-            self.rod_dofs, self.rod_u0, self.v_rod, rod_on, self.rod_force, self.energy)
+        step = kernels.advance_csr if self.stencil is None else kernels.advance_stencil
+        return step(
+            n_steps, self.dt, t0, *self._operator, self.minv, self.f_ext, self.u, self.v, ku, cv,
+            v_new, self.bottom_nodes, self.law.slip, self.law_params, self.law_state,
+            self.normal, self.traction, self.speed, self.rod_dofs, self.rod_u0, self.v_rod,
+            rod_on, self.rod_force, self.energy)
 
     def advance(self, n_steps: int) -> int:
         """Advance the loading stage by ``n_steps`` steps; return the steps done.

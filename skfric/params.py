@@ -14,6 +14,9 @@ from laws import FrictionLaw, VelocityWeakening
 
 _WHOLE_TOL = 1e-9
 
+#: Implementations of the step's ``K u + C v`` (see :class:`Numerics`).
+OPERATORS = ("stencil", "csr")
+
 
 def _positive(name: str, value: float) -> None:
     if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
@@ -175,6 +178,9 @@ class Numerics:
         Relaxation ends when the largest nodal speed is below ``relax_v_tol * v_rod``.
     relax_t_max : float
         Longest relaxation (time units); reaching it without rest is an error.
+    operator : {"stencil", "csr"}
+        How the step computes ``K u + C v``: the structured-grid stencil (no stored matrix,
+        faster) or the 3x3-block CSR product of the assembled matrices.
     """
 
     dt: float | None = None
@@ -182,6 +188,7 @@ class Numerics:
     record_du: float | None = None
     relax_v_tol: float = 0.1
     relax_t_max: float = 500.0
+    operator: str = "stencil"
 
     def __post_init__(self):
         if self.dt is not None:
@@ -192,6 +199,8 @@ class Numerics:
             _positive("record_du", self.record_du)
         _positive("relax_v_tol", self.relax_v_tol)
         _positive("relax_t_max", self.relax_t_max)
+        if self.operator not in OPERATORS:
+            raise ValueError(f"operator = {self.operator!r} is not one of {', '.join(OPERATORS)}")
 
 
 @dataclasses.dataclass(frozen=True)

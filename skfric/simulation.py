@@ -15,6 +15,7 @@ from .params import SimulationParams
 from .presets import VE_OVER_VROD
 from .record import COLUMN, Recorder, peaks_before_drops
 from .results import Result, versions
+from .stencil import build_stencil
 
 
 class SimulationError(RuntimeError):
@@ -54,9 +55,11 @@ class Simulation:
         self.dt = dt
         load = params.loading
         self.f_ext = pressure_load(self.block, load.p_ext)
+        stencil = (build_stencil(self.block, params.material)
+                    if params.numerics.operator == "stencil" else None)
         self.loop = ContactLoop(self.matrices, self.f_ext, self.block.bottom_nodes,
                                 self.block.dofs(self.block.rod_nodes, 1), params.law, dt,
-                                load.v_rod)
+                                load.v_rod, stencil=stencil)
         self.f_n = load.p_ext * params.geometry.area
         self.recorder = Recorder(self.block.bottom_area, self.f_n,
                                  slip_threshold=VE_OVER_VROD * load.v_rod)

@@ -1,0 +1,56 @@
+"""The structured-grid stencil gives the CSR forces to round-off, and the same run."""
+
+import numpy as np
+import pytest
+
+import skfric
+from skfric import Geometry, Loading, Material
+from skfric.assembly import assemble
+from skfric.kernels import csr_forces, stencil_forces
+from skfric.loop import _block_csr
+from skfric.mesh import build_mesh
+from skfric.stencil import INTERIOR, build_stencil
+
+from conftest import small_params
+
+
+@pytest.mark.parametrize("cells", [(4, 3, 5), (1, 1, 2), (2, 6, 2)])
+def test_stencil_forces_equal_csr_forces(cells, rng):
+    dx = 0.25
+    nx, ny, nz = cells
+    block = build_mesh(Geometry(W=nx * dx, L=ny * dx, H=nz * dx, dx=dx),
+                       Loading(rod_side=dx, rod_z=dx))
+    mat = Material(nu=0.3, eta1=1.3, eta2=0.4)
+    mats = assemble(block, mat)
+    st = build_stencil(block, mat)
+    n = block.n_dofs
+    u, v, f_ext = rng.standard_normal((3, n))
+    minv = 1.0 / mats.mass
+    dt = 1e-3
+    out_csr = [np.zeros(n) for _ in range(3)]
+    out_st = [np.zeros(n) for _ in range(3)]
+    csr_forces(*_block_csr(mats), minv, f_ext, u, v, dt, *out_csr)
+    stencil_forces(st.k_blocks, st.c_blocks, st.offsets, st.neighbours, st.node_type,
+                   st.boundary_nodes, np.array(st.shape), minv, f_ext, u, v, dt, *out_st)
+    np.testing.assert_allclose(out_csr[0], mats.K @ u, rtol=0, atol=1e-12 * abs(mats.K).max())
+    for a, b in zip(out_csr, out_st):
+        scale = np.abs(a).max()
+        assert np.abs(a - b).max() <= 1e-12 * scale
+
+
+def test_node_types_cover_the_box():
+    block = build_mesh(Geometry(W=1.0, L=0.75, H=0.5, dx=0.25), Loading(rod_side=0.25))
+    st = build_stencil(block, Material())
+    nx, ny, nz = st.shape
+    assert (st.node_type == INTERIOR).sum() == (nx - 2) * (ny - 2) * (nz - 2)
+    assert st.neighbours[INTERIOR].all() and st.neighbours.sum(axis=1).min() == 8
+
+
+def test_stencil_and_csr_runs_agree():
+    """Same run through a slip event with both operators: mu_M within 1e-4 (issue 7)."""
+    results = [skfric.run(small_params(u_end=0.009, operator=op)) for op in ("stencil", "csr")]
+    a, b = (r.mu_m for r in results)
+    assert len(a) == len(b) >= 1
+    np.testing.assert_allclose(a, b, atol=1e-4)
+    np.testing.assert_allclose(results[0].series["ratio"], results[1].series["ratio"],
+                               atol=1e-6)
