@@ -402,8 +402,8 @@ def _map(ax, result, field, k, cmap, vmin, vmax, H):
     xs, ys, ix, iy = _grid(snap["x"], snap["y"])
     Z = np.full((ys.size, xs.size), np.nan)
     Z[iy, ix] = np.asarray(snap[field][k], dtype=float)
-    cm = plt.get_cmap(cmap).copy()
-    cm.set_bad("white")  # p = 0 (lifted) and undefined sigma/p stay white, as in the paper
+    # p = 0 (lifted) and undefined sigma/p stay white, as in the paper
+    cm = plt.get_cmap(cmap).with_extremes(bad="white")
     im = ax.pcolormesh(xs / H, ys / H, np.ma.masked_invalid(Z), shading="nearest", cmap=cm,
                        vmin=vmin, vmax=vmax, rasterized=True)
     g = result.summary["params"]["geometry"]
@@ -479,8 +479,10 @@ def fig_s12(result: Result, path, formats=FORMATS, U: float | None = None, analy
     g, E = p["geometry"], p["material"]["E"]
     H, L, W = g["H"], g["L"], g["W"]
     tall = L >= W
-    shape = (1, 3) if tall else (3, 1)
-    size = (min(3 * 1.6 * W / L + 1.5, 10), 4.2) if tall else (6.5, min(3 * 1.6 * L / W + 1.5, 9))
+    if tall:  # three maps side by side, each 3.2 in high (+ its colour bar)
+        shape, size = (1, 3), (3 * (3.2 * W / L + 1.3), 4.2)
+    else:  # three maps stacked, each 6 in wide
+        shape, size = (3, 1), (7.5, 3 * (6.0 * L / W + 0.9))
     fig, axes = plt.subplots(*shape, figsize=size, constrained_layout=True)
     snap = result.interface
     p_over_e = dict(snap)
@@ -497,7 +499,7 @@ def fig_s12(result: Result, path, formats=FORMATS, U: float | None = None, analy
         ax.set_xlabel(r"$x/H$")
         ax.set_ylabel(r"$y/H$")
         if label:
-            fig.colorbar(im, ax=ax, shrink=0.8, label=label)
+            fig.colorbar(im, ax=ax, shrink=0.9, fraction=0.08, label=label)
     fig.suptitle(rf"$L/H={L / H:g}$, $W/H={W / H:g}$, $P_\mathrm{{ext}}/E={p['loading']['p_ext'] / E:g}$,"
                  rf" $U/L = {snap['U'][k] / L:.3g}$", fontsize=9)
     return _save(fig, path, formats)

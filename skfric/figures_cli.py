@@ -1,0 +1,261 @@
+"""``skfric figures --from DIR --out DIR``: every figure of the paper that stored runs allow.
+
+``DIR`` is one result folder (``skfric run --out``) or a folder holding many (searched
+recursively for ``summary.json``). Written to ``--out``:
+
+* per run (``<run>`` = its folder relative to ``--from``, ``/`` -> ``__``):
+  ``fig2a_<run>`` (``F_T/F_N`` against ``U``) and ``fig3b_<run>`` (``A/A_0`` against ``U``);
+  with interface snapshots also ``fig3a_<run>`` (slip maps at ``U_1..U_4``), ``fig5_<run>``
+  (``sigma_fric/p`` maps) and ``figS1_<run>`` (``L > W``), ``figS2_<run>`` (``W > L``) or
+  ``figS12_<run>`` (``L = W``): the slip, ``sigma_fric/p`` and ``p`` maps at ``U_3``;
+* over all runs of one physics family (same material, law, ``V_rod``, ``dx``): ``fig2b``,
+  ``fig3c``, ``figS3`` (runs with ``W/H = 1``), ``fig2c``, ``fig3d`` (``L/H = 1``), ``fig4``
+  (all); with several families, ``_f<k>`` is appended;
+* with ``--pyvista``: ``map_<run>_<field>.png`` (off-screen pyvista) and, with ``--animate``,
+  ``anim_<run>.gif`` (runs with at least two snapshots);
+* ``runs.csv`` (the measured ``mu_M`` and ``A_c/A_0`` of every run) and ``figures.json``
+  (every file written, and for runs without snapshots the ``--snapshot-u`` values that would
+  give their maps: ``U_1..U_4`` of the last bulk cycle).
+
+Every figure comes as PNG and PDF (``--formats``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from pathlib import Path
+
+from . import events as ev
+from . import figures as F
+from .results import Result
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    """Add the ``figures`` subcommand to an ``argparse`` subparsers object."""
+    p = subparsers.add_parser(
+        "figures", help="make the paper's figures from stored runs",
+        description="Build every figure of the paper that the stored runs allow (Figs. 2-5, "
+                    "Supplementary Figs. S1-S3), with the theory lines; see docs "
+                    "'Reproducing the paper'.")
+    p.add_argument("--from", dest="source", type=Path, required=True,
+                   help="a result folder or a folder of result folders (searched recursively)")
+    p.add_argument("--out", type=Path, required=True, help="folder for the figures")
+    p.add_argument("--formats", nargs="+", default=list(F.FORMATS),
+                   help="file formats (default: png pdf)")
+    p.add_argument("--alpha-a", type=float, default=F.ALPHA_A,
+                   help="alpha_A of the large-L theory lines (default 0.2)")
+    p.add_argument("--alpha-b", type=float, default=F.ALPHA_B,
+                   help="alpha_B of the large-W theory lines (default 0.2)")
+    p.add_argument("--drop", type=float, default=None,
+                   help="smallest F_T/F_N fall that makes an event (default: the run's)")
+    p.add_argument("--pyvista", action="store_true",
+                   help="also render the interface maps with pyvista (off-screen)")
+    p.add_argument("--animate", action="store_true",
+                   help="with --pyvista: an animated GIF of the interface per run")
+    p.add_argument("--animate-every", type=int, default=1,
+                   help="use every N-th snapshot in the animation (default 1)")
+    return p
+
+
+def find_runs(source: Path) -> list[Path]:
+    """Result folders under ``source`` (itself, or every folder below with a summary.json)."""
+    source = Path(source)
+    if not source.is_dir():
+        raise ValueError(f"--from {str(source)!r} is not a folder")
+    if (source / "summary.json").exists():
+        return [source]
+    # os.walk follows linked folders (a folder of links to runs is a handy collection)
+    runs = sorted(Path(root) for root, _, names in os.walk(source, followlinks=True)
+                  if "summary.json" in names and "timeseries.npz" in names)
+    if not runs:
+        raise ValueError(f"--from {str(source)!r} holds no result folder (summary.json + "
+                         "timeseries.npz)")
+    return runs
+
+
+def _tag(run: Path, source: Path) -> str:
+    rel = run.relative_to(source) if run != source else Path(run.name)
+    return "__".join(rel.parts) or run.name
+
+
+def _suffix_s12(point: F.RunPoint) -> str:
+    if point.L > point.W * (1 + 1e-9):
+        return "figS1"
+    if point.W > point.L * (1 + 1e-9):
+        return "figS2"
+    return "figS12"
+
+
+def build(source: Path, out: Path, formats=F.FORMATS, alpha_a: float = F.ALPHA_A,
+          alpha_b: float = F.ALPHA_B, drop: float | None = None, pyvista: bool = False,
+          animate: bool = False, animate_every: int = 1, log=print) -> dict:
+    """Make every figure the runs under ``source`` allow; return the manifest.
+
+    Parameters
+    ----------
+    source, out : path
+    formats : sequence of str
+    alpha_a, alpha_b : float
+        Thickness parameters of the theory lines.
+    drop : float or None
+        Event threshold (None: each run's own).
+    pyvista, animate : bool
+        Also the pyvista maps / the animations.
+    animate_every : int
+    log : callable
+        Progress messages.
+
+    Returns
+    -------
+    dict
+        ``files`` (list of str), ``runs`` (per run: tag, sizes, ``mu_M``, ``A_c/A_0``, ...),
+        ``snapshot_suggestions`` (tag -> ``U_1..U_4``).
+    """
+    source, out = Path(source), Path(out)
+    formats = tuple(formats)
+    out.mkdir(parents=True, exist_ok=True)
+    settings = {} if drop is None else {"drop": drop}
+    files: list[Path] = []
+    rows, suggestions = [], {}
+    points = []
+    for run in find_runs(source):
+        tag = _tag(run, source)
+        result = Result.load(run)
+        analysis = ev.analyse(result, **settings)
+        point = F.run_point(result, name=tag, **settings)
+        points.append(point)
+        files += F.fig2a(result, out / f"fig2a_{tag}", formats, analysis=analysis,
+                         title=f"{tag}: L/H={point.L / point.H:g}, W/H={point.W / point.H:g}, "
+                               f"P_ext={point.p_ext:g}")
+        files += F.fig3b(result, out / f"fig3b_{tag}", formats, analysis=analysis)
+        targets = ev.snapshot_targets(analysis)
+        if F.snapshots(result):
+            files += F.fig3a(result, out / f"fig3a_{tag}", formats, analysis=analysis)
+            files += F.fig5(result, out / f"fig5_{tag}", formats, analysis=analysis)
+            files += F.fig_s12(result, out / f"{_suffix_s12(point)}_{tag}", formats,
+                               analysis=analysis)
+            if pyvista:
+                from . import viz
+                U3 = targets.get("U3")
+                for field in ("slip", "fric_over_p", "p"):
+                    files.append(viz.render_interface(result, out / f"map_{tag}_{field}.png",
+                                                      field=field, U=U3))
+                if animate and len(result.interface["U"]) >= 2:
+                    files.append(viz.animate_interface(result, out / f"anim_{tag}.gif",
+                                                       every=animate_every))
+        if targets and not _covered(result, targets):
+            # a snapshot is taken at the first record with U >= the target: aim half a
+            # record before the record of each instant
+            half = 0.5 * _record_du(result)
+            suggestions[tag] = {k: u - half for k, u in targets.items()}
+        st = analysis.stationary
+        rows.append({"run": tag, "L/H": point.L / point.H, "W/H": point.W / point.H,
+                     "P_ext/E": point.p_ext / F._E(point), "dx/H": point.dx / point.H,
+                     "U_end": float(result.series["U"][-1]) if len(result.series["U"]) else 0.0,
+                     "n_events": len(analysis.events), "n_bulk": len(analysis.bulk),
+                     "mu_M": point.mu_m, "mu_M_std": point.mu_m_std,
+                     "A_c/A_0": point.area_c, "A_c/A_0_std": point.area_c_std,
+                     "stationary": point.stationary,
+                     "stationary_cycles": len(st.cycles) if st else 0,
+                     "mu_M_first": analysis.events[0].mu_m if analysis.events else None})
+        log(f"{tag}: {len(analysis.events)} events ({len(analysis.bulk)} bulk), mu_M = "
+            f"{_fmt(point.mu_m)}, A_c/A_0 = {_fmt(point.area_c)}"
+            + ("" if point.stationary else " (not stationary)"))
+    families = []
+    for p in points:
+        if p.family not in families:
+            families.append(p.family)
+    for k, fam in enumerate(families):
+        sel = [p for p in points if p.family == fam]
+        sfx = "" if len(families) == 1 else f"_f{k}"
+        files += F.fig2b(sel, out / f"fig2b{sfx}", formats, alpha=alpha_a)
+        files += F.fig2c(sel, out / f"fig2c{sfx}", formats, alpha=alpha_b)
+        files += F.fig3c(sel, out / f"fig3c{sfx}", formats, alpha=alpha_a)
+        files += F.fig3d(sel, out / f"fig3d{sfx}", formats, alpha=alpha_b)
+        files += F.fig4(sel, out / f"fig4{sfx}", formats)
+        files += F.fig_s3(sel, out / f"figS3{sfx}", formats, alpha_a=alpha_a)
+    _write_csv(out / "runs.csv", rows)
+    manifest = {"files": [str(f) for f in files], "runs": rows,
+                "snapshot_suggestions": suggestions}
+    (out / "figures.json").write_text(json.dumps(manifest, indent=2) + "\n")
+    return manifest
+
+
+def _record_du(result) -> float:
+    p = result.summary["params"]
+    du = p["numerics"].get("record_du")
+    return float(du) if du else p["geometry"]["dx"] / 5000
+
+
+def _covered(result, targets) -> bool:
+    """Whether every target has a snapshot within two records."""
+    snap = F.snapshots(result)
+    if not snap:
+        return False
+    import numpy as np
+    U = np.asarray(snap["U"])
+    return all(np.min(np.abs(U - u)) <= 2 * _record_du(result) for u in targets.values())
+
+
+def _fmt(x) -> str:
+    return "none" if x is None else f"{x:.4f}"
+
+
+def _write_csv(path: Path, rows: list[dict]) -> None:
+    if not rows:
+        path.write_text("")
+        return
+    keys = list(rows[0])
+    lines = [",".join(keys)]
+    for r in rows:
+        lines.append(",".join("" if r[k] is None else str(r[k]) for k in keys))
+    path.write_text("\n".join(lines) + "\n")
+
+
+def main(args) -> int:
+    """Run ``skfric figures`` with parsed ``args`` (see :func:`add_parser`).
+
+    Raises
+    ------
+    ValueError
+        When ``--from`` holds no runs or a parameter is invalid.
+    """
+    for name in ("alpha_a", "alpha_b"):
+        if not getattr(args, name) > 0:
+            raise ValueError(f"--{name.replace('_', '-')} = {getattr(args, name)!r} is "
+                             "outside the allowed range (0, inf)")
+    if args.drop is not None and not args.drop > 0:
+        raise ValueError(f"--drop = {args.drop!r} is outside the allowed range (0, inf)")
+    if args.animate_every < 1:
+        raise ValueError(f"--animate-every = {args.animate_every!r} is outside the allowed "
+                         "range: integers >= 1")
+    bad = [f for f in args.formats if f not in ("png", "pdf", "svg")]
+    if bad:
+        raise ValueError(f"--formats {bad} not among png, pdf, svg")
+    manifest = build(args.source, args.out, formats=args.formats, alpha_a=args.alpha_a,
+                     alpha_b=args.alpha_b, drop=args.drop, pyvista=args.pyvista,
+                     animate=args.animate, animate_every=args.animate_every)
+    print(f"wrote {len(manifest['files'])} files to {args.out} (list: figures.json; "
+          "measured mu_M and A_c/A_0: runs.csv)")
+    for tag, t in manifest["snapshot_suggestions"].items():
+        us = " ".join(f"{u:.6g}" for u in t.values())
+        print(f"{tag}: no snapshots; for its maps rerun with --snapshot-u {us}")
+    return 0
+
+
+def _standalone(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m skfric.figures_cli")
+    sub = parser.add_subparsers(dest="command", required=True)
+    add_parser(sub)
+    args = parser.parse_args(["figures", *(sys.argv[1:] if argv is None else argv)])
+    try:
+        return main(args)
+    except ValueError as err:
+        parser.exit(2, f"skfric figures: error: {err}\n")
+
+
+if __name__ == "__main__":
+    sys.exit(_standalone())

@@ -1,0 +1,173 @@
+"""Stick-slip event analysis: exact on synthetic saw-tooth records, consistent on a real run."""
+
+import functools
+import json
+
+import numpy as np
+import pytest
+
+import skfric
+from skfric import events
+
+from conftest import small_params
+
+V_SLOW, V_FAST, V_QUASI = 1e-6, 1e-3, 1e-5
+
+
+def _sawtooth(cycles, area0=2.0, du=1e-4):
+    """A record built from cycles ``(peak, floor, area_c, n_rise, kind)``.
+
+    Each cycle: F_T/F_N rises linearly from the previous floor to ``peak`` in ``n_rise``
+    records while the precursor area grows linearly to ``area_c * A_0`` (slow slip), then the
+    fast phase: ``kind`` "bulk" (every contact node slips, two records), "early" (bulk, but
+    the fast phase starts one record before the peak) or "arrested" (half the contact slips),
+    then F_T/F_N sits at ``floor`` with no slip.
+    """
+    ratio, slip, speed = [0.0], [0.0], [V_SLOW]
+    contact = area0 * 0.9  # part of the bottom lifted: "every node" means every node in contact
+    expect = []
+    level = 0.0
+    for peak, floor, area_c, n_rise, kind in cycles:
+        rise = np.linspace(level, peak, n_rise + 1)[1:]
+        area = np.linspace(0, area_c * area0, n_rise + 1)[1:]
+        ratio += list(rise)
+        slip += list(area)
+        speed += [V_SLOW] * n_rise
+        i_peak = len(ratio) - 1
+        fast_area = contact if kind in ("bulk", "early") else 0.5 * contact
+        if kind == "early":  # rapid propagation one record before F_T/F_N peaks
+            slip[i_peak] = fast_area
+            speed[i_peak] = V_FAST
+        ratio += [0.5 * (peak + floor), floor, floor]
+        slip += [fast_area, fast_area, 0.0]
+        speed += [V_FAST, V_FAST, V_SLOW]
+        expect.append(dict(i_peak=i_peak, i_min=i_peak + 2, mu_m=peak, drop=peak - floor,
+                           bulk=kind != "arrested",
+                           area_c=(area[-2] if kind == "early" else area[-1]) / area0,
+                           i_fast=i_peak if kind == "early" else i_peak + 1))
+        level = floor
+    n = len(ratio)
+    U = du * np.arange(n)
+    series = {"U": U, "t": U / 2e-5, "ratio": np.array(ratio), "slip_area": np.array(slip),
+              "contact_area": np.full(n, contact), "max_slip_speed": np.array(speed)}
+    return series, expect
+
+
+CYCLES = [(0.30, 0.10, 0.40, 60, "bulk"),      # first cycle: loaded from rest, excluded
+          (0.25, 0.10, 0.30, 40, "bulk"),
+          (0.20, 0.17, 0.12, 30, "arrested"),  # a precursor burst that stops
+          (0.25, 0.10, 0.30, 20, "early"),
+          (0.25, 0.10, 0.30, 50, "bulk")]
+
+
+def test_sawtooth_events_peaks_drops_kinds_and_areas_exact():
+    series, expect = _sawtooth(CYCLES)
+    a = events.analyse_series(series, area0=2.0, v_quasi=V_QUASI, drop=0.01)
+    assert len(a.events) == len(expect)
+    for e, x in zip(a.events, expect):
+        assert e.i_peak == x["i_peak"] and e.i_min == x["i_min"] and e.i_fast == x["i_fast"]
+        assert e.mu_m == x["mu_m"]
+        assert e.drop == pytest.approx(x["drop"], abs=1e-15)
+        assert e.bulk == x["bulk"]
+        assert e.area_c == pytest.approx(x["area_c"], rel=1e-14)
+        # the cycle's largest F_T/F_N is its mu_M
+        assert e.mu_m == series["ratio"][a.cycle_slice(e)].max()
+    assert [e.max_slip_fraction for e in a.events] == pytest.approx([1, 1, 0.5, 1, 1])
+    # cycles are contiguous: each starts where the previous ended
+    assert [e.i_start for e in a.events[1:]] == [e.i_min for e in a.events[:-1]]
+    st = a.stationary
+    assert st is not None and st.cycles == (1, 3, 4)
+    assert st.mu_m == pytest.approx(0.25, abs=1e-15) and st.mu_m_std < 1e-15
+    # the "early" cycle's A_c is its last slow record, one before the peak
+    assert st.area_c == pytest.approx(np.mean([expect[k]["area_c"] for k in (1, 3, 4)]),
+                                      rel=1e-14)
+    assert expect[3]["area_c"] == pytest.approx(0.30 * 19 / 20)
+    s = a.summary()
+    json.dumps(s)  # JSON-ready
+    assert s["n_events"] == 5 and s["n_bulk"] == 4 and s["mu_m_stationary"] == st.mu_m
+    assert s["A_c_over_A0"] == pytest.approx([x["area_c"] for x in expect if x["bulk"]])
+
+
+def test_a_drifting_sequence_is_stationary_only_once_it_repeats():
+    cycles = [(0.30, 0.1, 0.4, 30, "bulk"), (0.33, 0.1, 0.4, 30, "bulk"),
+              (0.28, 0.1, 0.4, 30, "bulk"), (0.281, 0.1, 0.4, 30, "bulk"),
+              (0.282, 0.1, 0.4, 30, "bulk")]
+    series, _ = _sawtooth(cycles)
+    st = events.analyse_series(series, 2.0, V_QUASI, drop=0.01, stationary_tol=0.005).stationary
+    assert st.cycles == (2, 3, 4) and st.mu_m == pytest.approx(0.281, abs=1e-12)
+    # only one repeat after the first cycle: not stationary
+    series, _ = _sawtooth(cycles[:2])
+    a = events.analyse_series(series, 2.0, V_QUASI)
+    assert a.stationary is None
+    assert a.best_mu_m() == (0.33, pytest.approx(0.4), False)
+
+
+def test_snapshot_targets_follow_the_paper_instants():
+    series, expect = _sawtooth(CYCLES)
+    a = events.analyse_series(series, 2.0, V_QUASI)
+    t = events.snapshot_targets(a)
+    last = expect[-1]
+    U = series["U"]
+    # U1: first record of the last cycle with a precursor (the previous cycle's minimum is
+    # still sliding, the record after it is at rest, the next one has a precursor); U3 at A_c
+    # (the last quasi-static record), U4 in the bulk slip
+    assert t["U1"] == U[expect[-2]["i_min"] + 2]
+    assert t["U3"] == U[last["i_peak"]]
+    assert t["U4"] == U[last["i_peak"] + 1]
+    assert t["U1"] < t["U2"] < t["U3"] < t["U4"]
+
+
+@pytest.mark.parametrize("change, name", [({"v_quasi": 0.0}, "v_quasi"),
+                                          ({"drop": -1.0}, "drop"),
+                                          ({"area0": float("nan")}, "area0")])
+def test_bad_settings_name_the_parameter(change, name):
+    series, _ = _sawtooth(CYCLES[:2])
+    kw = dict(area0=2.0, v_quasi=V_QUASI, drop=0.01) | change
+    with pytest.raises(ValueError, match=name):
+        events.analyse_series(series, **kw)
+
+
+def test_missing_column_is_named():
+    series, _ = _sawtooth(CYCLES[:2])
+    del series["max_slip_speed"]
+    with pytest.raises(ValueError, match="max_slip_speed"):
+        events.analyse_series(series, 2.0, V_QUASI)
+
+
+@functools.cache
+def stick_slip_result():
+    """H/4 block, paper's law, three stick-slip cycles, a snapshot every 1e-4 of U (~8 s).
+
+    P_ext/E = 0.003: the stick phase (F_T from ~mu_K F_N to mu_M F_N at a fixed stiffness)
+    lasts half as long in U as at 0.006. Shared with test_figures (imported from there), so
+    the run is done once per session.
+    """
+    p = small_params(u_end=0.0135, p_ext=0.003)
+    return skfric.run(p.replace(snapshot_u=tuple(np.arange(1e-4, 0.0135, 1e-4))))
+
+
+def test_real_run_mu_m_is_the_cycle_maximum_and_events_are_bulk():
+    r = stick_slip_result()
+    a = events.analyse(r)
+    law = r.summary["params"]["law"]
+    ratio = r.series["ratio"]
+    assert len(a.events) >= 2
+    for e in a.events:
+        # mu_M is max F_T/F_N over the cycle, exactly, and the simulation's own peak
+        assert e.mu_m == ratio[a.cycle_slice(e)].max()
+        assert law["mu_k"] < e.mu_m < law["mu_s"]
+        assert e.bulk and e.max_slip_fraction == pytest.approx(1.0)
+        assert 0 < e.area_c < 1
+        # the fall ends near mu_K (dynamic overshoot takes it below)
+        assert e.ratio_min < law["mu_k"] + 0.05
+    assert [e.mu_m for e in a.events] == r.summary["mu_m"]
+    # the first cycle is loaded from rest and peaks lower; later ones repeat (the
+    # stationary cycle) to well within the tolerance
+    assert a.events[0].mu_m < a.events[1].mu_m - 0.02
+    assert len(a.events) >= 3
+    assert a.stationary is not None and a.stationary.mu_m_std < 2e-3
+    entries = events.summary_entries(r)
+    assert entries["mu_m_stationary"] == a.stationary.mu_m
+    json.dumps(entries)
+    U, area = events.precursor_area(r)
+    assert area.max() == pytest.approx(1.0) and np.all(area >= 0)

@@ -1,0 +1,113 @@
+"""Figures and ``skfric figures``: every promised file from a stored small run."""
+
+import argparse
+import csv
+import json
+
+import numpy as np
+import pytest
+
+from skfric import Result, events, figures, figures_cli
+from skfric.analysis import large_l
+
+from test_events import stick_slip_result
+
+PER_RUN_WITH_SNAPSHOTS = ("fig2a", "fig3b", "fig3a", "fig5", "figS12")
+PER_RUN = ("fig2a", "fig3b")
+COLLECTIVE = ("fig2b", "fig2c", "fig3c", "fig3d", "fig4", "figS3")
+
+
+@pytest.fixture(scope="module")
+def stored(tmp_path_factory):
+    """The shared H/4 run stored twice: with its snapshots, and without (``bare``)."""
+    root = tmp_path_factory.mktemp("runs")
+    r = stick_slip_result()
+    r.save(root / "withsnap")
+    Result(summary=r.summary, series=r.series,
+           interface={k: r.interface[k] for k in ("x", "y", "area")}).save(root / "nested" / "bare")
+    return root, r
+
+
+def _figures(argv):
+    parser = argparse.ArgumentParser()
+    sub = parser.add_subparsers(dest="command")
+    figures_cli.add_parser(sub)
+    return figures_cli.main(parser.parse_args(["figures", *argv]))
+
+
+def test_skfric_figures_writes_every_promised_file(stored, tmp_path, capsys):
+    root, r = stored
+    out = tmp_path / "figs"
+    assert _figures(["--from", str(root), "--out", str(out), "--pyvista", "--animate",
+                     "--animate-every", "60"]) == 0
+    expected = {f"map_withsnap_{field}.png" for field in ("slip", "fric_over_p", "p")}
+    expected.add("anim_withsnap.gif")
+    for fmt in ("png", "pdf"):
+        expected |= {f"{name}_withsnap.{fmt}" for name in PER_RUN_WITH_SNAPSHOTS}
+        expected |= {f"{name}_nested__bare.{fmt}" for name in PER_RUN}
+        expected |= {f"{name}.{fmt}" for name in COLLECTIVE}
+    manifest = json.loads((out / "figures.json").read_text())
+    written = {p.split("/")[-1] for p in manifest["files"]}
+    assert written == expected
+    for name in expected:
+        assert (out / name).stat().st_size > 5000, name
+    # the bare run gets the --snapshot-u values that would give its maps
+    text = capsys.readouterr().out
+    assert "nested__bare: no snapshots; for its maps rerun with --snapshot-u" in text
+    sugg = manifest["snapshot_suggestions"]
+    assert set(sugg) == {"nested__bare"}
+    t = events.snapshot_targets(events.analyse(r))
+    du = r.summary["params"]["geometry"]["dx"] / 5000
+    for key, u in t.items():
+        assert sugg["nested__bare"][key] == pytest.approx(u - du / 2, rel=1e-12)
+    # the table holds the event analysis' numbers
+    rows = list(csv.DictReader((out / "runs.csv").open()))
+    a = events.analyse(r)
+    assert [row["run"] for row in rows] == ["nested__bare", "withsnap"]
+    for row in rows:
+        assert float(row["mu_M"]) == pytest.approx(a.stationary.mu_m, rel=1e-12)
+        assert float(row["A_c/A_0"]) == pytest.approx(a.stationary.area_c, rel=1e-12)
+        assert row["stationary"] == "True"
+
+
+def test_a_result_folder_is_its_own_collection(stored):
+    root, _ = stored
+    assert figures_cli.find_runs(root / "withsnap") == [root / "withsnap"]
+    assert figures_cli.find_runs(root) == [root / "nested" / "bare", root / "withsnap"]
+
+
+@pytest.mark.parametrize("argv, name", [(["--from", "/nonexistent"], "--from"),
+                                        (["--alpha-a", "-1"], "--alpha-a"),
+                                        (["--formats", "gif"], "--formats")])
+def test_bad_arguments_name_the_option(stored, tmp_path, argv, name):
+    root, _ = stored
+    base = ["--from", str(root), "--out", str(tmp_path)]
+    with pytest.raises(ValueError, match=name):
+        _figures(base + argv)
+
+
+def test_model_params_follow_the_run_and_theory_is_the_papers(stored):
+    _, r = stored
+    mp = figures.model_params(r)
+    p = r.summary["params"]
+    assert mp.v_c == p["law"]["v_c"] and mp.eta1 == p["material"]["eta1"]
+    assert mp.ve_over_vrod == pytest.approx(0.025)
+    # at this pressure the large-L model gives a precursor shorter than L = 4 H
+    mu = large_l.mu_m(0.012, 4.0, figures.ALPHA_A, mp)
+    assert mp.mu_k < mu < mp.mu_s
+
+
+def test_plot_ratio_keeps_its_signature(stored, tmp_path):
+    _, r = stored
+    path = figures.plot_ratio(r, tmp_path / "ratio.png", title="t")
+    assert path.suffix == ".png" and path.stat().st_size > 5000
+    assert not (tmp_path / "ratio.pdf").exists()
+
+
+def test_map_targets_pick_the_nearest_snapshots(stored):
+    _, r = stored
+    t = list(events.snapshot_targets(events.analyse(r)).values())
+    idx = figures.pick_snapshots(r, t)
+    U = r.interface["U"]
+    for k, u in zip(idx, t):
+        assert np.abs(U[k] - u) == np.abs(U - u).min()
