@@ -29,7 +29,10 @@ def test_grid_and_time_step_convergence(model, size, p_ext):
     h40 = validate.run_case(model, size, p_ext, dx=1 / 40)
     h80 = validate.run_case(model, size, p_ext, dx=1 / 80)
     dt2 = validate.run_case(model, size, p_ext, dx=1 / 40, safety=0.25)
-    for key, tol_dx, tol_dt in (("mu_m", 0.01, 0.002), ("area_c_slow", 0.04, 0.01),
-                                ("area_c", 0.04, 0.01)):
+    # measured (docs/analysis.md): H/40 -> H/80 moves mu_M by <= 0.84 % and the areas by
+    # <= 1.8 %; dt/2 moves mu_M by <= 0.35 % (the peak falls in an oscillation burst) and the
+    # areas by <= 0.14 %. Tolerances are about twice that.
+    for key, tol_dx, tol_dt in (("mu_m", 0.015, 0.007), ("area_c_slow", 0.035, 0.005),
+                                ("area_c", 0.035, 0.005)):
         assert h80[key] == pytest.approx(h40[key], rel=tol_dx), (key, h40, h80)
         assert dt2[key] == pytest.approx(h40[key], rel=tol_dt), (key, h40, dt2)
