@@ -494,7 +494,8 @@ def simulate(chain: Chain, params: ModelParams = PAPER, law=None, *, safety: flo
     record_dt : float
         Time between two rows of the time series (rounded to whole steps).
     quiet_time : float or None
-        A bulk slip ends when the largest speed has stayed ``<= v_c`` this long; None:
+        A bulk slip starts when the largest speed exceeds ``v_c`` (the law's, else
+        ``params.v_c``) and ends when it has stayed ``<= v_c`` this long; None:
         ``4 length / c`` with the wave speed ``c = sqrt(M / rho)``.
     v_slip : float or None
         Speed above which a point counts as slipping; None: the law's ``v_e`` if positive,
@@ -547,7 +548,9 @@ def simulate(chain: Chain, params: ModelParams = PAPER, law=None, *, safety: flo
         v_slip = v_e if v_e > 0.0 else params.ve_over_vrod * params.v_rod
         if v_slip <= 0.0:
             v_slip = 0.025 * params.v_rod
-    v_fast = params.v_c
+    # a bulk slip is the speed passing the law's own v_c (params' when the law has none)
+    v_fast = (float(np.min(np.asarray(law.v_c, dtype=float))) if hasattr(law, "v_c")
+              else params.v_c)
     v_quasi = 3.0 * params.v_rod if v_quasi is None else float(positive("v_quasi", v_quasi))
     stride = max(1, int(round(record_dt / dt)))
     mu_k = float(np.min(np.asarray(getattr(law, "mu_k", params.mu_k), dtype=float)))
