@@ -45,6 +45,23 @@ def _add_run_parser(sub) -> None:
 DEFAULT_U_END = 0.045
 
 
+def _add_bench_parser(sub) -> None:
+    bench = sub.add_parser("bench", help="time the explicit step against the scipy baseline",
+                           description="Time one explicit step (scipy baseline, CSR and "
+                           "stencil kernels) on the reference cube at dx = H/10 and H/20 "
+                           "with 1 and 2 threads; medians over repeats.")
+    bench.add_argument("--large", action="store_true", help="also dx = H/40 (206k DOFs)")
+    bench.add_argument("--repeats", type=int, default=5, help="repeats per timing (median)")
+    bench.add_argument("--json", action="store_true", help="print JSON instead of a table")
+
+
+def _bench(args) -> int:
+    from .bench import format_table, run_bench
+    report = run_bench(large=args.large, repeats=args.repeats)
+    print(json.dumps(report, indent=2) if args.json else format_table(report))
+    return 0
+
+
 def _params_from_args(args):
     from .params import Numerics
     law = None
@@ -94,10 +111,13 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="skfric", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
     _add_run_parser(sub)
+    _add_bench_parser(sub)
     args = parser.parse_args(argv)
     try:
         if args.command == "run":
             return _run(args)
+        if args.command == "bench":
+            return _bench(args)
     except ValueError as err:  # invalid parameters: a clear message, no traceback
         parser.exit(2, f"skfric {args.command}: error: {err}\n")
     return 0

@@ -46,7 +46,7 @@ _u4 = types.uint32[::1]
 _i8 = types.int64[::1]
 _f8_2d = types.float64[:, :]
 _f8_blocks = types.float64[:, ::1]
-_f8_4d = types.float64[:, :, :, ::1]
+_f8_3d = types.float64[:, :, ::1]
 _b1_2d = types.boolean[:, ::1]
 
 #: Arguments shared by both step kernels, after their operator arrays.
@@ -64,31 +64,32 @@ _STEP_ARGS = (types.int64, types.float64, types.float64)  # n_steps, dt, t0
 CSR_SIGNATURE = types.int64(*_STEP_ARGS, _u4, _u4, _f8_blocks, _f8_blocks, *_STATE_ARGS)
 
 #: ``advance_stencil``: structured-grid operator (see :mod:`skfric.stencil`).
-STENCIL_SIGNATURE = types.int64(*_STEP_ARGS, _f8_4d, _f8_4d, _i8, _b1_2d, _i8, _i8, _i8,
+STENCIL_SIGNATURE = types.int64(*_STEP_ARGS, _f8_3d, _f8_3d, _i8, _b1_2d, _i8, _i8, _i8,
                                 *_STATE_ARGS)
 
 
 @numba.njit(cache=True, inline="always")
-def _node_forces(kb, cb, u, v, j, k, c):
-    """Add the 3x3 blocks ``kb @ u[j:j+3]`` to ``k`` and ``cb @ v[j:j+3]`` to ``c``."""
+def _block_products(kb, cb, u, v, j):
+    """``kb @ u[j:j+3]`` and ``cb @ v[j:j+3]`` for 3x3 blocks stored row-major as 9 values."""
     u0, u1, u2 = u[j], u[j + 1], u[j + 2]
     v0, v1, v2 = v[j], v[j + 1], v[j + 2]
-    k[0] += kb[0] * u0 + kb[1] * u1 + kb[2] * u2
-    k[1] += kb[3] * u0 + kb[4] * u1 + kb[5] * u2
-    k[2] += kb[6] * u0 + kb[7] * u1 + kb[8] * u2
-    c[0] += cb[0] * v0 + cb[1] * v1 + cb[2] * v2
-    c[1] += cb[3] * v0 + cb[4] * v1 + cb[5] * v2
-    c[2] += cb[6] * v0 + cb[7] * v1 + cb[8] * v2
+    return (kb[0] * u0 + kb[1] * u1 + kb[2] * u2,
+            kb[3] * u0 + kb[4] * u1 + kb[5] * u2,
+            kb[6] * u0 + kb[7] * u1 + kb[8] * u2,
+            cb[0] * v0 + cb[1] * v1 + cb[2] * v2,
+            cb[3] * v0 + cb[4] * v1 + cb[5] * v2,
+            cb[6] * v0 + cb[7] * v1 + cb[8] * v2)
 
 
 @numba.njit(cache=True, inline="always")
-def _store(node, k, c, minv, f_ext, v, dt, ku, cv, v_new):
+def _store(node, k0, k1, k2, c0, c1, c2, minv, f_ext, v, dt, ku, cv, v_new):
     """Store ``K u``, ``C v`` of a node and its trial velocity."""
-    for a in range(3):
-        i = 3 * node + a
-        ku[i] = k[a]
-        cv[i] = c[a]
-        v_new[i] = v[i] + dt * minv[i] * (f_ext[i] - k[a] - c[a])
+    i = 3 * node
+    ku[i], ku[i + 1], ku[i + 2] = k0, k1, k2
+    cv[i], cv[i + 1], cv[i + 2] = c0, c1, c2
+    v_new[i] = v[i] + dt * minv[i] * (f_ext[i] - k0 - c0)
+    v_new[i + 1] = v[i + 1] + dt * minv[i + 1] * (f_ext[i + 1] - k1 - c1)
+    v_new[i + 2] = v[i + 2] + dt * minv[i + 2] * (f_ext[i + 2] - k2 - c2)
 
 
 @numba.njit(cache=True, parallel=True)
@@ -98,11 +99,17 @@ def csr_forces(indptr, indices, kblocks, cblocks, minv, f_ext, u, v, dt, ku, cv,
     K and C share one block pattern, so the indices are read once for both matrices.
     """
     for node in numba.prange(indptr.size - 1):
-        k = np.zeros(3)
-        c = np.zeros(3)
+        k0 = k1 = k2 = c0 = c1 = c2 = 0.0
         for q in range(indptr[node], indptr[node + 1]):
-            _node_forces(kblocks[q], cblocks[q], u, v, 3 * indices[q], k, c)
-        _store(node, k, c, minv, f_ext, v, dt, ku, cv, v_new)
+            a0, a1, a2, b0, b1, b2 = _block_products(kblocks[q], cblocks[q], u, v,
+                                                     3 * indices[q])
+            k0 += a0
+            k1 += a1
+            k2 += a2
+            c0 += b0
+            c1 += b1
+            c2 += b2
+        _store(node, k0, k1, k2, c0, c1, c2, minv, f_ext, v, dt, ku, cv, v_new)
 
 
 @numba.njit(cache=True, parallel=True)
@@ -110,30 +117,42 @@ def stencil_forces(k_blocks, c_blocks, offsets, neighbours, node_type, boundary_
                    minv, f_ext, u, v, dt, ku, cv, v_new):
     """Same results as :func:`csr_forces` from the per-type stencils of :mod:`skfric.stencil`.
 
-    Pass 1 runs over each interior z-plane as one contiguous range of nodes with the interior
-    stencil (no branches, no index arrays); the few boundary nodes inside those ranges get
-    wrong values there, which pass 2 overwrites with their own type's stencil.
+    ``k_blocks``, ``c_blocks``: ``(27 types, 27 offsets, 9)``. Pass 1 runs over each
+    interior z-plane as one contiguous range of nodes with the interior stencil (no branches,
+    no index arrays); the few boundary nodes inside those ranges get wrong values there,
+    which pass 2 overwrites with their own type's stencil.
     """
     nx, ny, nz = shape[0], shape[1], shape[2]
-    kin = k_blocks[13].reshape(27, 9)
-    cin = c_blocks[13].reshape(27, 9)
+    kin = k_blocks[13]
+    cin = c_blocks[13]
     for iz in numba.prange(1, nz - 1):
         for node in range((iz * nx + 1) * ny + 1, (iz * nx + nx - 1) * ny - 1):
-            k = np.zeros(3)
-            c = np.zeros(3)
+            k0 = k1 = k2 = c0 = c1 = c2 = 0.0
             for o in range(27):
-                _node_forces(kin[o], cin[o], u, v, 3 * (node + offsets[o]), k, c)
-            _store(node, k, c, minv, f_ext, v, dt, ku, cv, v_new)
+                a0, a1, a2, b0, b1, b2 = _block_products(kin[o], cin[o], u, v,
+                                                         3 * (node + offsets[o]))
+                k0 += a0
+                k1 += a1
+                k2 += a2
+                c0 += b0
+                c1 += b1
+                c2 += b2
+            _store(node, k0, k1, k2, c0, c1, c2, minv, f_ext, v, dt, ku, cv, v_new)
     for q in numba.prange(boundary_nodes.size):
         node = boundary_nodes[q]
         t = node_type[node]
-        k = np.zeros(3)
-        c = np.zeros(3)
+        k0 = k1 = k2 = c0 = c1 = c2 = 0.0
         for o in range(27):
             if neighbours[t, o]:
-                _node_forces(k_blocks[t, o].reshape(9), c_blocks[t, o].reshape(9), u, v,
-                             3 * (node + offsets[o]), k, c)
-        _store(node, k, c, minv, f_ext, v, dt, ku, cv, v_new)
+                a0, a1, a2, b0, b1, b2 = _block_products(k_blocks[t, o], c_blocks[t, o], u, v,
+                                                         3 * (node + offsets[o]))
+                k0 += a0
+                k1 += a1
+                k2 += a2
+                c0 += b0
+                c1 += b1
+                c2 += b2
+        _store(node, k0, k1, k2, c0, c1, c2, minv, f_ext, v, dt, ku, cv, v_new)
 
 
 @numba.njit(cache=True)

@@ -15,7 +15,7 @@ from laws import FrictionLaw, VelocityWeakening
 _WHOLE_TOL = 1e-9
 
 #: Implementations of the step's ``K u + C v`` (see :class:`Numerics`).
-OPERATORS = ("stencil", "csr")
+OPERATORS = ("csr", "stencil")
 
 
 def _positive(name: str, value: float) -> None:
@@ -178,9 +178,10 @@ class Numerics:
         Relaxation ends when the largest nodal speed is below ``relax_v_tol * v_rod``.
     relax_t_max : float
         Longest relaxation (time units); reaching it without rest is an error.
-    operator : {"stencil", "csr"}
-        How the step computes ``K u + C v``: the structured-grid stencil (no stored matrix,
-        faster) or the 3x3-block CSR product of the assembled matrices.
+    operator : {"csr", "stencil"}
+        How the step computes ``K u + C v``: the 3x3-block CSR product of the assembled
+        matrices (the default: the faster one as measured by ``skfric bench``) or the
+        structured-grid stencil (no stored matrix; same forces to round-off).
     """
 
     dt: float | None = None
@@ -188,7 +189,7 @@ class Numerics:
     record_du: float | None = None
     relax_v_tol: float = 0.1
     relax_t_max: float = 500.0
-    operator: str = "stencil"
+    operator: str = "csr"
 
     def __post_init__(self):
         if self.dt is not None:

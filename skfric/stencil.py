@@ -32,8 +32,9 @@ class Stencil:
 
     Attributes
     ----------
-    k_blocks, c_blocks : ndarray, shape (27, 27, 3, 3)
-        ``[node type, neighbour offset]`` 3x3 blocks; zero where the neighbour does not exist.
+    k_blocks, c_blocks : ndarray, shape (27, 27, 9)
+        ``[node type, neighbour offset]`` 3x3 blocks (row-major); zero where the neighbour
+        does not exist.
     offsets : ndarray, shape (27,), int64
         Node-number offset of each neighbour, ``oz * Nx * Ny + ox * Ny + oy`` with
         ``o* in (-1, 0, 1)``; index ``(oz + 1) * 9 + (ox + 1) * 3 + (oy + 1)``.
@@ -102,7 +103,7 @@ def build_stencil(block: BlockMesh, material: Material) -> Stencil:
     g = block.grid
     node_type = (_axis_type(g[:, 2], Nz) * 9 + _axis_type(g[:, 0], Nx) * 3
                  + _axis_type(g[:, 1], Ny)).astype(np.int64)
-    return Stencil(k_blocks=k_blocks, c_blocks=c_blocks, offsets=offsets,
+    return Stencil(k_blocks=k_blocks.reshape(27, 27, 9), c_blocks=c_blocks.reshape(27, 27, 9), offsets=offsets,
                    neighbours=neighbours, node_type=node_type,
                    boundary_nodes=np.nonzero(node_type != INTERIOR)[0].astype(np.int64),
                    shape=shape)
