@@ -8,6 +8,8 @@ nav:
   - Home: index.md
   - Quick start: quickstart.md
   - The model: model.md
+  - Friction laws: laws.md
+  - Simplified models: analysis.md
   - API reference: api.md
 plugins:
   - search

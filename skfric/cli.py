@@ -9,6 +9,12 @@ import time
 from pathlib import Path
 
 from . import presets
+from .analysis import theory_cli
+
+#: Default final rod displacement of ``skfric run``: just past the first bulk slip of the
+#: default case (measured at dx = H/10: first peak mu_M = 0.2606 at U = 0.0299, the drop is
+#: over by U = 0.0302; the second peak, 0.2837, comes at U = 0.0572).
+DEFAULT_U_END = 0.032
 
 
 def _add_run_parser(sub) -> None:
@@ -39,10 +45,6 @@ def _add_run_parser(sub) -> None:
                      help="result folder (default runs/<preset>_L.._W.._P.._dx..)")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
 
-
-#: Default final rod displacement of ``skfric run``: past the first bulk slip of the
-#: default case (measured: first peak at U = 0.0xx; see README).
-DEFAULT_U_END = 0.045
 
 
 def _add_bench_parser(sub) -> None:
@@ -112,12 +114,15 @@ def main(argv=None) -> int:
     sub = parser.add_subparsers(dest="command", required=True)
     _add_run_parser(sub)
     _add_bench_parser(sub)
+    theory_cli.add_parser(sub)
     args = parser.parse_args(argv)
     try:
         if args.command == "run":
             return _run(args)
         if args.command == "bench":
             return _bench(args)
+        if args.command == "theory":
+            return theory_cli.main(args)
     except ValueError as err:  # invalid parameters: a clear message, no traceback
         parser.exit(2, f"skfric {args.command}: error: {err}\n")
     return 0

@@ -14,11 +14,9 @@ from __future__ import annotations
 
 
 from laws import VelocityWeakening
+from laws.spec import VE_OVER_VROD  # v_e / V_rod of the paper's regularised static friction
 
 from .params import Geometry, Loading, Material, Numerics, SimulationParams
-
-#: ``v_e / V_rod`` of the paper's regularised static friction.
-VE_OVER_VROD = 0.025
 
 _VALUES = {
     "iwashita2023": dict(eta1=2.0, v_rod=2e-5, v_c=3.4e-4),

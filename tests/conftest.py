@@ -1,10 +1,16 @@
 """Shared helpers: small blocks that run in seconds."""
 
+import numba
 import numpy as np
 import pytest
 
 import laws
 from skfric import Geometry, Loading, Material, Numerics, SimulationParams
+
+
+# The test meshes are small: a second thread buys nothing, and on a shared machine each
+# parallel region can stall for milliseconds while another process holds the other core.
+numba.set_num_threads(1)
 
 
 def small_params(law=None, *, L=1.0, W=1.0, H=1.0, dx=0.25, p_ext=0.006, v_rod=2e-5,

@@ -22,7 +22,7 @@ import numpy as np
 import laws
 
 #: ``v_e / V_rod`` of the paper's regularised static friction (Methods).
-VE_OVER_VROD = 0.025
+from laws.spec import VE_OVER_VROD  # noqa: E402  (one definition for the project)
 
 
 def E1(E, nu):
