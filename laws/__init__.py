@@ -5,7 +5,8 @@ law from a command-line spec such as ``"coulomb:mu_s=0.38,mu_k=0.1"``.
 """
 
 from .amontons import Coulomb, ConstantFriction, VelocityWeakening, otsuki2013
-from .base import SLIP_KERNEL_TYPE, SLIP_SIGNATURE, FrictionLaw, check_array, slip_kernel
+from .base import (SLIP_KERNEL_TYPE, SLIP_SIGNATURE, FrictionLaw, check_array, check_range,
+                   slip_kernel)
 from .rate_state import EVOLUTION_LAWS, RateState
 from .spec import from_spec, spec_help, spec_names, to_spec
 
@@ -14,5 +15,5 @@ from .spec import from_spec, spec_help, spec_names, to_spec
 REGISTRY = {cls.name: cls for cls in (VelocityWeakening, Coulomb, ConstantFriction, RateState)}
 
 __all__ = ["FrictionLaw", "VelocityWeakening", "Coulomb", "ConstantFriction", "RateState",
-           "EVOLUTION_LAWS", "otsuki2013", "slip_kernel", "check_array", "SLIP_SIGNATURE",
+           "EVOLUTION_LAWS", "otsuki2013", "slip_kernel", "check_array", "check_range", "SLIP_SIGNATURE",
            "SLIP_KERNEL_TYPE", "REGISTRY", "from_spec", "to_spec", "spec_help", "spec_names"]

@@ -16,6 +16,14 @@ import numpy as np
 from .base import FrictionLaw, check_array, slip_kernel
 
 
+def _check_static_kinetic(mu_s, mu_k) -> None:
+    mu_s = check_array("mu_s", mu_s, low=0.0)
+    mu_k = check_array("mu_k", mu_k, low=0.0)
+    if np.any(mu_k > mu_s):
+        raise ValueError(f"mu_k = {np.max(mu_k):g} must not exceed mu_s = {np.min(mu_s):g} "
+                         "(allowed range: 0 <= mu_k <= mu_s)")
+
+
 @slip_kernel
 def _velocity_weakening_kernel(w, a, dt, params, i, state):
     mu_s = params[0, i]
@@ -77,11 +85,7 @@ class VelocityWeakening(FrictionLaw):
     kernel = _velocity_weakening_kernel
 
     def validate(self):
-        mu_s = check_array("mu_s", self.mu_s, low=0.0)
-        mu_k = check_array("mu_k", self.mu_k, low=0.0)
-        if np.any(mu_k > mu_s):
-            raise ValueError(f"mu_k = {np.max(mu_k):g} must not exceed mu_s = {np.min(mu_s):g} "
-                             "(allowed range: 0 <= mu_k <= mu_s)")
+        _check_static_kinetic(self.mu_s, self.mu_k)
         v_c = check_array("v_c", self.v_c, low=0.0, low_open=True)
         v_e = check_array("v_e", self.v_e, low=0.0)
         if np.any(v_e >= v_c):
@@ -120,11 +124,7 @@ class Coulomb(FrictionLaw):
     kernel = _coulomb_kernel
 
     def validate(self):
-        mu_s = check_array("mu_s", self.mu_s, low=0.0)
-        mu_k = check_array("mu_k", self.mu_k, low=0.0)
-        if np.any(mu_k > mu_s):
-            raise ValueError(f"mu_k = {np.max(mu_k):g} must not exceed mu_s = {np.min(mu_s):g} "
-                             "(allowed range: 0 <= mu_k <= mu_s)")
+        _check_static_kinetic(self.mu_s, self.mu_k)
 
     def mu(self, v, state=None):
         """``mu_s`` at ``v = 0`` (the static bound), ``mu_k`` for ``v > 0``."""

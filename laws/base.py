@@ -54,18 +54,11 @@ def slip_kernel(func):
     return numba.njit(SLIP_SIGNATURE, cache=True)(func)
 
 
-def check_array(name: str, value, *, low: float | None = None, high: float | None = None,
+def check_range(name: str, value, *, low: float | None = None, high: float | None = None,
                 low_open: bool = False, high_open: bool = False) -> np.ndarray:
-    """Validate a scalar-or-array parameter; raise ``ValueError`` naming it and its range.
-
-    Returns the value as a float64 array (0-d for scalars).
-    """
+    """``value`` (any shape) as a float array, or ``ValueError`` naming it and its range."""
     arr = np.asarray(value, dtype=float)
-    if arr.ndim > 1:
-        raise ValueError(f"{name} must be a scalar or a 1D per-node array, got shape {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} = {value!r} must be finite")
-    bad = np.zeros(arr.shape, dtype=bool)
+    bad = ~np.isfinite(arr)
     if low is not None:
         bad |= (arr <= low) if low_open else (arr < low)
     if high is not None:
@@ -75,9 +68,20 @@ def check_array(name: str, value, *, low: float | None = None, high: float | Non
         hi = "inf" if high is None else f"{high:g}"
         rng = ("(" if low_open or low is None else "[") + f"{lo}, {hi}" + (
             ")" if high_open or high is None else "]")
-        shown = arr if arr.ndim == 0 else arr[bad][0]
-        raise ValueError(f"{name} = {float(shown):g} is outside the allowed range {rng}")
+        shown = float(np.ravel(arr[bad] if arr.ndim else arr)[0])
+        raise ValueError(f"{name} = {shown:g} is outside the allowed range {rng}")
     return arr
+
+
+def check_array(name: str, value, **bounds) -> np.ndarray:
+    """Validate a law parameter: a scalar or a 1D per-node array within ``bounds``.
+
+    ``bounds`` are those of :func:`check_range`. Returns a float64 array (0-d for scalars).
+    """
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim > 1:
+        raise ValueError(f"{name} must be a scalar or a 1D per-node array, got shape {arr.shape}")
+    return check_range(name, arr, **bounds)
 
 
 @dataclasses.dataclass(frozen=True, eq=False)

@@ -169,23 +169,7 @@ class ModelParams:
         return dataclasses.replace(self, **changes)
 
 
-def in_range(name: str, value, *, low: float | None = None, high: float | None = None,
-             low_open: bool = False, high_open: bool = False) -> np.ndarray:
-    """``value`` as a float array of any shape, or ``ValueError`` naming it and its range."""
-    arr = np.asarray(value, dtype=float)
-    bad = ~np.isfinite(arr)
-    if low is not None:
-        bad |= (arr <= low) if low_open else (arr < low)
-    if high is not None:
-        bad |= (arr >= high) if high_open else (arr > high)
-    if np.any(bad):
-        lo = "-inf" if low is None else f"{low:g}"
-        hi = "inf" if high is None else f"{high:g}"
-        rng = ("(" if low_open or low is None else "[") + f"{lo}, {hi}" + (
-            ")" if high_open or high is None else "]")
-        shown = float(np.ravel(arr[bad] if arr.ndim else arr)[0])
-        raise ValueError(f"{name} = {shown:g} is outside the allowed range {rng}")
-    return arr
+in_range = laws.check_range  # ``value`` of any shape, or ValueError naming it and its range
 
 
 def _scalar(name, value, **limits) -> float:
