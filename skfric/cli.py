@@ -8,6 +8,8 @@ import sys
 import time
 from pathlib import Path
 
+import laws
+
 from . import presets
 from .analysis import theory_cli
 
@@ -32,7 +34,8 @@ def _add_run_parser(sub) -> None:
     run.add_argument("--v-rod", type=float, default=None, help="rod speed (default: preset's)")
     run.add_argument("--law", default=None,
                      help="friction law, NAME[:key=value,...] (default: the preset's "
-                          "velocity-weakening law; e.g. coulomb:mu_s=0.38,mu_k=0.1)")
+                          "velocity-weakening law, v_e = 0.025 v_rod). Laws and defaults: "
+                          + "; ".join(laws.spec_help().splitlines()))
     run.add_argument("--u-end", type=float, default=DEFAULT_U_END,
                      help=f"final rod displacement (default {DEFAULT_U_END:g})")
     run.add_argument("--snapshot-u", type=float, nargs="*", default=(),
