@@ -43,7 +43,8 @@ def _add_run_parser(sub) -> None:
     run.add_argument("--dt", type=float, default=None, help="time step (default 0.9 x stable)")
     run.add_argument("--record-du", type=float, default=None,
                      help="U between records (default dx/5000)")
-    run.add_argument("--threads", type=int, default=None, help="numba threads (default: all)")
+    run.add_argument("--threads", type=_threads, default="auto",
+                     help="numba threads, or 'auto' (default): measure and use the fastest")
     run.add_argument("--out", type=Path, default=None,
                      help="result folder (default runs/<preset>_L.._W.._P.._dx..)")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -67,6 +68,10 @@ def _bench(args) -> int:
     return 0
 
 
+def _threads(text: str):
+    return text if text == "auto" else int(text)
+
+
 def _params_from_args(args):
     from .params import Numerics
     law = None
@@ -83,9 +88,6 @@ def _params_from_args(args):
 def _run(args) -> int:
     from .figures import plot_ratio
     from .simulation import Simulation, SimulationError
-    if args.threads is not None:
-        import numba
-        numba.set_num_threads(args.threads)
     params = _params_from_args(args)
     out = args.out or Path("runs") / (f"{args.preset}_L{args.L:g}_W{args.W:g}_P{args.p_ext:g}"
                                       f"_dx{args.dx:g}")
@@ -95,7 +97,7 @@ def _run(args) -> int:
           f"dt = {sim.dt:.4g} (stable {sim.dt_stable:.4g}), law {params.law.name}, "
           f"U up to {params.u_end:g} -> {out}", flush=True)
     try:
-        result = sim.run(out=out, progress=not args.quiet)
+        result = sim.run(out=out, progress=not args.quiet, threads=args.threads)
     except SimulationError as err:
         print(f"error: {err}; partial results in {out}", file=sys.stderr)
         plot_ratio(err.result, out / "ratio_vs_U.png")

@@ -16,6 +16,7 @@ from .presets import VE_OVER_VROD
 from .record import COLUMN, Recorder, peaks_before_drops
 from .results import Result, versions
 from .stencil import build_stencil
+from .threads import ThreadTuner
 
 
 class SimulationError(RuntimeError):
@@ -69,8 +70,8 @@ class Simulation:
         return max(1, int(round(self.params.record_du / (self.params.loading.v_rod * self.dt))))
 
     def run(self, out: str | Path | None = None, progress: bool = False,
-            drop: float = 0.01, observers: Sequence[Callable[["Simulation"], None]] = ()
-            ) -> Result:
+            drop: float = 0.01, observers: Sequence[Callable[["Simulation"], None]] = (),
+            threads="auto") -> Result:
         """Relax under the load, then push with the rod up to ``u_end``.
 
         Parameters
@@ -85,6 +86,9 @@ class Simulation:
             Each is called as ``observer(simulation)`` after every record of the loading
             stage (to write VTK frames, checkpoints, ...); it may read ``simulation.loop``,
             ``simulation.recorder`` and ``simulation.block`` but must not change them.
+        threads : int or "auto"
+            numba threads for the loading stage; "auto" keeps measuring and uses the fastest
+            count (see :mod:`skfric.threads`). The results do not depend on it.
 
         Raises
         ------
@@ -101,6 +105,7 @@ class Simulation:
         pending = sorted(p.snapshot_u)
         energy0 = loop.kinetic_energy() + loop.elastic_energy()
         n = self.steps_per_record
+        tuner = ThreadTuner(threads)
         bar = _progress_bar(p.u_end, progress)
         status, message = "completed", ""
         loop_s = 0.0
@@ -108,7 +113,9 @@ class Simulation:
             while loop.rod_displacement < p.u_end:
                 t1 = time.perf_counter()
                 done = loop.advance(n)
-                loop_s += time.perf_counter() - t1
+                chunk_s = time.perf_counter() - t1
+                loop_s += chunk_s
+                tuner.measured(chunk_s, done)
                 row = rec.record(loop)
                 kinetic, elastic = row[COLUMN["kinetic"]], row[COLUMN["elastic"]]
                 works = abs(row[COLUMN["rod_work"]]) + abs(row[COLUMN["pressure_work"]]) + energy0
@@ -132,6 +139,7 @@ class Simulation:
             status, message = "interrupted", "interrupted by the user"
         finally:
             bar.close()
+            tuner.restore()
         result = self._result(status, time.perf_counter() - wall0, relax_t, relax_s, loop_s, drop)
         if out is not None:
             result.save(out)

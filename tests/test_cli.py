@@ -36,3 +36,30 @@ def test_bad_input_exits_with_the_parameter_name(flag, value, name, capsys):
         main(["run", flag, value, "--u-end", "1e-5", "--quiet"])
     assert exc.value.code == 2
     assert name in capsys.readouterr().err
+
+
+def test_thread_tuner_keeps_the_fastest_count_and_retries_less_when_it_loses():
+    import numba
+
+    from skfric.threads import ThreadTuner
+    if numba.config.NUMBA_NUM_THREADS < 2:
+        pytest.skip("needs 2 numba threads")
+    before = numba.get_num_threads()
+    numba.set_num_threads(2)
+    tuner = ThreadTuner("auto", retry_every=2)
+    assert tuner.current == 2
+    tuner.measured(10.0, 10)  # 2 threads: 1 s/step
+    assert tuner.current == 1  # try the other count once
+    tuner.measured(1.0, 10)  # 1 thread: 0.1 s/step
+    assert tuner.current == 1
+    tuner.measured(1.0, 10)
+    assert tuner.current == 1 and not tuner.trial
+    tuner.measured(1.0, 10)  # retry_every = 2 chunks after the exploration
+    assert tuner.current == 2 and tuner.trial  # a trial of the loser
+    tuner.measured(10.0, 10)
+    assert tuner.current == 1 and tuner.retry_every == 4  # it lost: retry half as often
+    tuner.restore()
+    assert numba.get_num_threads() == 2
+    numba.set_num_threads(before)
+    with pytest.raises(ValueError, match="threads"):
+        ThreadTuner(0)
