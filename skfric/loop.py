@@ -7,6 +7,8 @@ recording, files or the command line.
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
@@ -153,11 +155,13 @@ class ContactLoop:
         self.t += done * self.dt
         return done
 
-    def relax(self, v_tol: float, t_max: float, chunk: int = 200) -> float:
+    def relax(self, v_tol: float, t_max: float, chunk: int = 200,
+              on_chunk=None) -> float:
         """Apply the load with the rod free and step until the block is at rest.
 
         Rest means every nodal speed below ``v_tol``. The rod then starts from the relaxed
         positions of its nodes (``U = 0``), and the energy accumulators are reset.
+        ``on_chunk(seconds, steps)``, if given, is called after every chunk of steps.
 
         Returns
         -------
@@ -171,7 +175,10 @@ class ContactLoop:
         """
         t = 0.0
         while True:
+            t0 = time.perf_counter()
             done = self._advance(chunk, t, False)
+            if on_chunk is not None:
+                on_chunk(time.perf_counter() - t0, done)
             t += done * self.dt
             if done < chunk or not np.all(np.isfinite(self.v)):
                 raise RuntimeError(f"relaxation blew up at t = {t:g} (dt = {self.dt:g})")

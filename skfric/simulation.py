@@ -99,13 +99,18 @@ class Simulation:
         p = self.params
         loop, rec = self.loop, self.recorder
         wall0 = time.perf_counter()
-        relax_t = loop.relax(p.numerics.relax_v_tol * p.loading.v_rod, p.numerics.relax_t_max)
+        tuner = ThreadTuner(threads)
+        try:
+            relax_t = loop.relax(p.numerics.relax_v_tol * p.loading.v_rod,
+                                 p.numerics.relax_t_max, on_chunk=tuner.measured)
+        except BaseException:
+            tuner.restore()
+            raise
         relax_s = time.perf_counter() - wall0
         rec.record(loop)
         pending = sorted(p.snapshot_u)
         energy0 = loop.kinetic_energy() + loop.elastic_energy()
         n = self.steps_per_record
-        tuner = ThreadTuner(threads)
         bar = _progress_bar(p.u_end, progress)
         status, message = "completed", ""
         loop_s = 0.0
