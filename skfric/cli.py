@@ -10,7 +10,7 @@ from pathlib import Path
 
 import laws
 
-from . import presets
+from . import figures_cli, presets
 from .analysis import theory_cli
 
 #: Default final rod displacement of ``skfric run``: just past the first bulk slip of the
@@ -120,6 +120,7 @@ def main(argv=None) -> int:
     _add_run_parser(sub)
     _add_bench_parser(sub)
     theory_cli.add_parser(sub)
+    figures_cli.add_parser(sub)
     args = parser.parse_args(argv)
     try:
         if args.command == "run":
@@ -128,6 +129,8 @@ def main(argv=None) -> int:
             return _bench(args)
         if args.command == "theory":
             return theory_cli.main(args)
+        if args.command == "figures":
+            return figures_cli.main(args)
     except ValueError as err:  # invalid parameters: a clear message, no traceback
         parser.exit(2, f"skfric {args.command}: error: {err}\n")
     return 0
