@@ -47,6 +47,9 @@ def _add_run_parser(sub) -> None:
                      help="numba threads, or 'auto' (default): measure and use the fastest")
     run.add_argument("--out", type=Path, default=None,
                      help="result folder (default runs/<preset>_L.._W.._P.._dx..)")
+    run.add_argument("--vtk-every", type=int, default=None, metavar="N",
+                     help="write VTK frames (block and interface, .pvd + .vtu) to OUT/vtk "
+                          "every N records")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
@@ -97,7 +100,12 @@ def _run(args) -> int:
           f"dt = {sim.dt:.4g} (stable {sim.dt_stable:.4g}), law {params.law.name}, "
           f"U up to {params.u_end:g} -> {out}", flush=True)
     try:
-        result = sim.run(out=out, progress=not args.quiet, threads=args.threads)
+        observers = []
+        if args.vtk_every is not None:
+            from .vtk import VTKWriter
+            observers.append(VTKWriter(out / "vtk", every=args.vtk_every))
+        result = sim.run(out=out, progress=not args.quiet, threads=args.threads,
+                         observers=observers)
     except SimulationError as err:
         print(f"error: {err}; partial results in {out}", file=sys.stderr)
         plot_ratio(err.result, out / "ratio_vs_U.png")

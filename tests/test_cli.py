@@ -63,3 +63,15 @@ def test_thread_tuner_keeps_the_fastest_count_and_retries_less_when_it_loses():
     numba.set_num_threads(before)
     with pytest.raises(ValueError, match="threads"):
         ThreadTuner(0)
+
+
+def test_run_vtk_every_writes_pvd_collections(tmp_path):
+    import pyvista as pv
+    out = tmp_path / "run"
+    assert main(["run", "--L", "0.2", "--W", "0.2", "--u-end", "2e-5", "--record-du", "2e-6",
+                 "--vtk-every", "5", "--out", str(out), "--quiet"]) == 0
+    for name in ("block.pvd", "interface.pvd"):
+        reader = pv.get_reader(str(out / "vtk" / name))
+        assert len(reader.time_values) >= 2
+    frame = pv.read(str(out / "vtk" / "interface_00000.vtu"))
+    assert {"p", "sigma_fric", "slip"} <= set(frame.array_names)
