@@ -357,8 +357,9 @@ def snapshot_targets(analysis: EventAnalysis, event: Event | None = None) -> dic
     The paper's four instants of one stationary cycle: ``U_1`` the precursor just started
     under the rod, ``U_2`` half way, ``U_3`` at ``A_c`` (just before bulk sliding) and ``U_4``
     during the bulk slip (the record of the event with the largest slip fraction).
-    Here ``U_1`` is the first record of the cycle's loading with a non-zero precursor and
-    ``U_2`` the quasi-static record whose area is closest to ``A_c / 2``.
+    Here ``U_1`` is the first record with a precursor after the last record of the cycle
+    without any slip, and ``U_2`` the quasi-static record whose area is closest to
+    ``A_c / 2``.
 
     Parameters
     ----------
@@ -379,11 +380,10 @@ def snapshot_targets(analysis: EventAnalysis, event: Event | None = None) -> dic
         event = pool[-1]
     U, area = analysis.U, analysis.area
     i0, ic = event.i_start, event.i_c
-    # the minimum of the previous drop may still be slipping: start once the area is 0
+    # the precursor that becomes critical grows from the last record without any slip (the
+    # end of the previous slip, or of the slow creep left over by the relaxation, precedes it)
     quiet = np.nonzero(area[i0:ic + 1] == 0)[0]
-    first_zero = i0 + (int(quiet[0]) if quiet.size else 0)
-    grown = np.nonzero(area[first_zero:ic + 1] > 0)[0]
-    i1 = first_zero + int(grown[0]) if grown.size else ic
+    i1 = min(i0 + int(quiet[-1]) + 1, ic) if quiet.size else i0
     loading = np.arange(i1, ic + 1)
     i2 = int(loading[np.argmin(np.abs(area[loading] - 0.5 * area[ic]))])
     window = np.arange(event.i_fast, event.i_min + 1)

@@ -1,20 +1,19 @@
 """Figures made from stored results (matplotlib, Agg backend; PNG and PDF).
 
-One function per figure of the paper, each taking stored :class:`~skfric.results.Result`\\ s:
+One function per figure of the paper, each taking stored results
+(:class:`~skfric.results.Result`):
 
-==================  ===========================================================================
-:func:`fig2a`       ``F_T/F_N`` against ``U`` with the stationary ``mu_M`` (red line)
-:func:`fig2b`       ``mu_M`` against ``P_ext`` for several ``L/H`` (``W/H = 1``), large-L theory
-:func:`fig2c`       ``mu_M`` against ``P_ext`` for several ``W/H`` (``L/H = 1``), large-W theory
-:func:`fig3a`       slip-region maps at ``U_1 .. U_4`` (yellow = slip)
-:func:`fig3b`       ``A/A_0`` against ``U`` with ``A_c/A_0`` (dotted)
-:func:`fig3c`       ``A_c/A_0`` against ``P_ext`` for several ``L/H``, large-L theory
-:func:`fig3d`       ``A_c/A_0`` against ``P_ext`` for several ``W/H``, large-W theory
-:func:`fig4`        ``mu_M`` against ``A_c/A_0``, all runs, with eq. (6)
-:func:`fig5`        ``sigma_fric/p`` maps at ``U_1 .. U_4`` (white where ``p = 0``)
-:func:`fig_s12`     Supplementary Figs. S1/S2: slip region, ``sigma_fric/p`` and ``p`` maps
-:func:`fig_s3`      Supplementary Fig. S3: ``mu_M`` against ``P_ext`` with both theories
-==================  ===========================================================================
+* :func:`fig2a` -- ``F_T/F_N`` against ``U`` with the stationary ``mu_M`` (red line);
+* :func:`fig2b` -- ``mu_M`` against ``P_ext`` for several ``L/H`` (``W/H = 1``), large-L theory;
+* :func:`fig2c` -- ``mu_M`` against ``P_ext`` for several ``W/H`` (``L/H = 1``), large-W theory;
+* :func:`fig3a` -- slip-region maps at ``U_1 .. U_4`` (yellow = slip);
+* :func:`fig3b` -- ``A/A_0`` against ``U`` with ``A_c/A_0`` (dotted);
+* :func:`fig3c` -- ``A_c/A_0`` against ``P_ext`` for several ``L/H``, large-L theory;
+* :func:`fig3d` -- ``A_c/A_0`` against ``P_ext`` for several ``W/H``, large-W theory;
+* :func:`fig4` -- ``mu_M`` against ``A_c/A_0``, all runs, with eq. (6);
+* :func:`fig5` -- ``sigma_fric/p`` maps at ``U_1 .. U_4`` (white where ``p = 0``);
+* :func:`fig_s12` -- Supplementary Figs. S1/S2: slip region, ``sigma_fric/p`` and ``p`` maps;
+* :func:`fig_s3` -- Supplementary Fig. S3: ``mu_M`` against ``P_ext`` with both theories.
 
 Theory lines use the thickness parameters of the paper (``alpha_A = alpha_B = 0.2``,
 ``alpha = 0.05`` for the 2013 model) and the run's own material and friction parameters, via
