@@ -236,20 +236,26 @@ def analyse_series(series: dict, area0: float, v_quasi: float, drop: float = DEF
             raise ValueError(f"{name} = {value!r} is outside the allowed range (0, inf)")
     U = np.asarray(series["U"], dtype=float)
     t = np.asarray(series["t"], dtype=float)
+    # a blown-up run keeps its non-finite last records: they make no event (the hysteresis
+    # scan ignores them, the minimum search skips them) and count as neither slow nor fast
     ratio = np.asarray(series["ratio"], dtype=float)
-    slip = np.asarray(series["slip_area"], dtype=float)
-    contact = np.asarray(series["contact_area"], dtype=float)
-    speed = np.asarray(series["max_slip_speed"], dtype=float)
+    low = np.where(np.isfinite(ratio), ratio, np.inf)
+    slip = np.nan_to_num(np.asarray(series["slip_area"], dtype=float), nan=0.0, posinf=0.0)
+    contact = np.nan_to_num(np.asarray(series["contact_area"], dtype=float), nan=0.0,
+                            posinf=0.0)
+    speed = np.nan_to_num(np.asarray(series["max_slip_speed"], dtype=float), nan=0.0,
+                          posinf=0.0)
     area = slip / area0
     with np.errstate(divide="ignore", invalid="ignore"):
         fraction = np.where(contact > 0, slip / np.where(contact > 0, contact, 1.0), 0.0)
     fast = speed > v_quasi
-    peaks = peaks_before_drops(ratio, drop) if n else np.zeros(0, dtype=np.int64)
+    peaks = peaks_before_drops(np.where(np.isfinite(ratio), ratio, np.nan), drop) if n else \
+        np.zeros(0, dtype=np.int64)
     events = []
     start = 0
     for k, ip in enumerate(peaks):
         stop = peaks[k + 1] if k + 1 < len(peaks) else n  # exclusive
-        im = int(ip + np.argmin(ratio[ip:stop]))
+        im = int(ip + np.argmin(low[ip:stop]))
         # the fast phase: the contiguous fast records around the fastest one of the event
         # (the rapid propagation may start a record before F_T/F_N peaks)
         # the cycle may begin while the previous bulk slip still decelerates: its loading
@@ -343,6 +349,15 @@ def summary_entries(result, **settings) -> dict:
     return analyse(result, **settings).summary()
 
 
+def annotate(result, **settings):
+    """``result`` with :func:`summary_entries` merged into its summary (a new Result; the
+    given one is not changed). Keyword arguments go to :func:`analyse`."""
+    from .results import Result
+    summary = dict(result.summary)
+    summary.update(summary_entries(result, **settings))
+    return Result(summary=summary, series=result.series, interface=result.interface)
+
+
 def precursor_area(result) -> tuple[np.ndarray, np.ndarray]:
     """``(U, A/A_0)`` of every record: the precursor slip area against the rod displacement
     (the paper's Fig. 3(b))."""
@@ -392,5 +407,5 @@ def snapshot_targets(analysis: EventAnalysis, event: Event | None = None) -> dic
 
 
 __all__ = ["Event", "EventAnalysis", "Stationary", "analyse", "analyse_series",
-           "summary_entries", "precursor_area", "snapshot_targets", "default_v_quasi",
+           "summary_entries", "annotate", "precursor_area", "snapshot_targets", "default_v_quasi",
            "DEFAULT_DROP", "QUASI_OVER_VC", "QUASI_OVER_VROD", "DEFAULT_STATIONARY_TOL"]

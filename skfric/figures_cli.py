@@ -33,6 +33,10 @@ from . import figures as F
 from .results import Result
 
 
+#: Default most frames of an animation (``--animate-every`` chosen to stay below).
+MAX_FRAMES = 200
+
+
 def add_parser(subparsers) -> argparse.ArgumentParser:
     """Add the ``figures`` subcommand to an ``argparse`` subparsers object."""
     p = subparsers.add_parser(
@@ -55,8 +59,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                    help="also render the interface maps with pyvista (off-screen)")
     p.add_argument("--animate", action="store_true",
                    help="with --pyvista: an animated GIF of the interface per run")
-    p.add_argument("--animate-every", type=int, default=1,
-                   help="use every N-th snapshot in the animation (default 1)")
+    p.add_argument("--animate-every", type=int, default=None,
+                   help="use every N-th snapshot in the animation (default: at most "
+                        f"{MAX_FRAMES} frames)")
     return p
 
 
@@ -91,7 +96,7 @@ def _suffix_s12(point: F.RunPoint) -> str:
 
 def build(source: Path, out: Path, formats=F.FORMATS, alpha_a: float = F.ALPHA_A,
           alpha_b: float = F.ALPHA_B, drop: float | None = None, pyvista: bool = False,
-          animate: bool = False, animate_every: int = 1, log=print) -> dict:
+          animate: bool = False, animate_every: int | None = None, log=print) -> dict:
     """Make every figure the runs under ``source`` allow; return the manifest.
 
     Parameters
@@ -104,7 +109,8 @@ def build(source: Path, out: Path, formats=F.FORMATS, alpha_a: float = F.ALPHA_A
         Event threshold (None: each run's own).
     pyvista, animate : bool
         Also the pyvista maps / the animations.
-    animate_every : int
+    animate_every : int or None
+        Snapshot stride of the animations; None keeps at most :data:`MAX_FRAMES` frames.
     log : callable
         Progress messages.
 
@@ -143,9 +149,11 @@ def build(source: Path, out: Path, formats=F.FORMATS, alpha_a: float = F.ALPHA_A
                 for field in ("slip", "fric_over_p", "p"):
                     files.append(viz.render_interface(result, out / f"map_{tag}_{field}.png",
                                                       field=field, U=U3))
-                if animate and len(result.interface["U"]) >= 2:
+                n_snap = len(result.interface["U"])
+                if animate and n_snap >= 2:
+                    every = animate_every or max(1, -(-n_snap // MAX_FRAMES))
                     files.append(viz.animate_interface(result, out / f"anim_{tag}.gif",
-                                                       every=animate_every))
+                                                       every=every))
         if targets and not _covered(result, targets):
             # a snapshot is taken at the first record with U >= the target: aim half a
             # record before the record of each instant
@@ -229,7 +237,7 @@ def main(args) -> int:
                              "outside the allowed range (0, inf)")
     if args.drop is not None and not args.drop > 0:
         raise ValueError(f"--drop = {args.drop!r} is outside the allowed range (0, inf)")
-    if args.animate_every < 1:
+    if args.animate_every is not None and args.animate_every < 1:
         raise ValueError(f"--animate-every = {args.animate_every!r} is outside the allowed "
                          "range: integers >= 1")
     bad = [f for f in args.formats if f not in ("png", "pdf", "svg")]

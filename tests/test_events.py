@@ -127,6 +127,17 @@ def test_bad_settings_name_the_parameter(change, name):
         events.analyse_series(series, **kw)
 
 
+def test_a_blown_up_tail_makes_no_event():
+    series, expect = _sawtooth(CYCLES[:2])
+    for k in ("ratio", "slip_area", "max_slip_speed"):
+        series[k] = np.concatenate([series[k], [np.nan, np.inf]])
+    for k in ("U", "t", "contact_area"):
+        series[k] = np.concatenate([series[k], series[k][-1:], series[k][-1:]])
+    a = events.analyse_series(series, 2.0, V_QUASI)
+    assert [e.i_peak for e in a.events] == [x["i_peak"] for x in expect]
+    assert all(np.isfinite(e.ratio_min) for e in a.events)
+
+
 def test_missing_column_is_named():
     series, _ = _sawtooth(CYCLES[:2])
     del series["max_slip_speed"]
@@ -169,5 +180,7 @@ def test_real_run_mu_m_is_the_cycle_maximum_and_events_are_bulk():
     entries = events.summary_entries(r)
     assert entries["mu_m_stationary"] == a.stationary.mu_m
     json.dumps(entries)
+    annotated = events.annotate(r)
+    assert annotated.summary["events"] == entries["events"] and "events" not in r.summary
     U, area = events.precursor_area(r)
     assert area.max() == pytest.approx(1.0) and np.all(area >= 0)
