@@ -10,6 +10,7 @@ nav:
   - The model: model.md
   - Friction laws: laws.md
   - Simplified models: analysis.md
+  - Reproducing the paper: reproducing.md
   - API reference: api.md
 plugins:
   - search
