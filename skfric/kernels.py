@@ -69,16 +69,17 @@ STENCIL_SIGNATURE = types.int64(*_STEP_ARGS, _f8_3d, _f8_3d, _i8, _b1_2d, _i8, _
 
 
 @numba.njit(cache=True, inline="always")
-def _block_products(kb, cb, u, v, j):
-    """``kb @ u[j:j+3]`` and ``cb @ v[j:j+3]`` for 3x3 blocks stored row-major as 9 values."""
+def _accumulate(kb, cb, u, v, j, k0, k1, k2, c0, c1, c2):
+    """Add ``kb @ u[j:j+3]`` to ``k*`` and ``cb @ v[j:j+3]`` to ``c*`` (3x3 blocks as 9 values,
+    row-major); return the six sums."""
     u0, u1, u2 = u[j], u[j + 1], u[j + 2]
     v0, v1, v2 = v[j], v[j + 1], v[j + 2]
-    return (kb[0] * u0 + kb[1] * u1 + kb[2] * u2,
-            kb[3] * u0 + kb[4] * u1 + kb[5] * u2,
-            kb[6] * u0 + kb[7] * u1 + kb[8] * u2,
-            cb[0] * v0 + cb[1] * v1 + cb[2] * v2,
-            cb[3] * v0 + cb[4] * v1 + cb[5] * v2,
-            cb[6] * v0 + cb[7] * v1 + cb[8] * v2)
+    return (k0 + kb[0] * u0 + kb[1] * u1 + kb[2] * u2,
+            k1 + kb[3] * u0 + kb[4] * u1 + kb[5] * u2,
+            k2 + kb[6] * u0 + kb[7] * u1 + kb[8] * u2,
+            c0 + cb[0] * v0 + cb[1] * v1 + cb[2] * v2,
+            c1 + cb[3] * v0 + cb[4] * v1 + cb[5] * v2,
+            c2 + cb[6] * v0 + cb[7] * v1 + cb[8] * v2)
 
 
 @numba.njit(cache=True, inline="always")
@@ -101,14 +102,8 @@ def csr_forces(indptr, indices, kblocks, cblocks, minv, f_ext, u, v, dt, ku, cv,
     for node in numba.prange(indptr.size - 1):
         k0 = k1 = k2 = c0 = c1 = c2 = 0.0
         for q in range(indptr[node], indptr[node + 1]):
-            a0, a1, a2, b0, b1, b2 = _block_products(kblocks[q], cblocks[q], u, v,
-                                                     3 * indices[q])
-            k0 += a0
-            k1 += a1
-            k2 += a2
-            c0 += b0
-            c1 += b1
-            c2 += b2
+            k0, k1, k2, c0, c1, c2 = _accumulate(kblocks[q], cblocks[q], u, v, 3 * indices[q],
+                                                 k0, k1, k2, c0, c1, c2)
         _store(node, k0, k1, k2, c0, c1, c2, minv, f_ext, v, dt, ku, cv, v_new)
 
 
@@ -129,14 +124,9 @@ def stencil_forces(k_blocks, c_blocks, offsets, neighbours, node_type, boundary_
         for node in range((iz * nx + 1) * ny + 1, (iz * nx + nx - 1) * ny - 1):
             k0 = k1 = k2 = c0 = c1 = c2 = 0.0
             for o in range(27):
-                a0, a1, a2, b0, b1, b2 = _block_products(kin[o], cin[o], u, v,
-                                                         3 * (node + offsets[o]))
-                k0 += a0
-                k1 += a1
-                k2 += a2
-                c0 += b0
-                c1 += b1
-                c2 += b2
+                k0, k1, k2, c0, c1, c2 = _accumulate(kin[o], cin[o], u, v,
+                                                     3 * (node + offsets[o]),
+                                                     k0, k1, k2, c0, c1, c2)
             _store(node, k0, k1, k2, c0, c1, c2, minv, f_ext, v, dt, ku, cv, v_new)
     for q in numba.prange(boundary_nodes.size):
         node = boundary_nodes[q]
@@ -144,14 +134,9 @@ def stencil_forces(k_blocks, c_blocks, offsets, neighbours, node_type, boundary_
         k0 = k1 = k2 = c0 = c1 = c2 = 0.0
         for o in range(27):
             if neighbours[t, o]:
-                a0, a1, a2, b0, b1, b2 = _block_products(k_blocks[t, o], c_blocks[t, o], u, v,
-                                                         3 * (node + offsets[o]))
-                k0 += a0
-                k1 += a1
-                k2 += a2
-                c0 += b0
-                c1 += b1
-                c2 += b2
+                k0, k1, k2, c0, c1, c2 = _accumulate(k_blocks[t, o], c_blocks[t, o], u, v,
+                                                     3 * (node + offsets[o]),
+                                                     k0, k1, k2, c0, c1, c2)
         _store(node, k0, k1, k2, c0, c1, c2, minv, f_ext, v, dt, ku, cv, v_new)
 
 
