@@ -221,6 +221,12 @@ def fig2a(result: Result, path, formats=FORMATS, analysis=None, title: str | Non
         ax.axhline(a.stationary.mu_m, color="tab:red", lw=1.2,
                    label=rf"$\mu_\mathrm{{M}}$ = {a.stationary.mu_m:.3f} (stationary)")
     _guides(ax, _law(result))
+    # the instants of the interface maps (Figs. 3(a), 5), as the paper marks them
+    for j, u in enumerate(ev.snapshot_targets(a).values()):
+        i = int(np.argmin(np.abs(s["U"] - u)))
+        ax.annotate(rf"$U_{j + 1}$", (u / H, s["ratio"][i]), xytext=(0, 10 + 8 * (j % 2)),
+                    textcoords="offset points", ha="center", fontsize=7,
+                    arrowprops={"arrowstyle": "-", "lw": 0.5})
     ax.set_xlabel(r"$U/H$")
     ax.set_ylabel(r"$F_\mathrm{T}/F_\mathrm{N}$")
     ax.set_xlim(0, s["U"][-1] / H if len(s["U"]) else 1)
