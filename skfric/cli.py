@@ -50,6 +50,17 @@ def _add_run_parser(sub) -> None:
     run.add_argument("--vtk-every", type=int, default=None, metavar="N",
                      help="write VTK frames (block and interface, .pvd + .vtu) to OUT/vtk "
                           "every N records")
+    run.add_argument("--stop-after-events", type=int, default=None, metavar="N",
+                     help="stop before --u-end once N stick-slip events are over")
+    run.add_argument("--checkpoint-every", type=int, default=None, metavar="STEPS",
+                     help="write a checkpoint to OUT/checkpoints every STEPS steps")
+    run.add_argument("--checkpoint-every-s", type=float, default=60.0, metavar="SECONDS",
+                     help="write a checkpoint every SECONDS of wall time (default 60; 0: "
+                          "only with --checkpoint-every, or none)")
+    run.add_argument("--resume", type=Path, default=None, metavar="DIR",
+                     help="continue the run of result folder DIR from its newest good "
+                          "checkpoint; its parameters come from the checkpoint (the other "
+                          "parameter flags are ignored) and the results go to DIR")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
@@ -85,17 +96,40 @@ def _params_from_args(args):
     return presets.preset(args.preset, L=args.L, W=args.W, H=args.H, dx=args.dx,
                           p_ext=args.p_ext, v_rod=args.v_rod, law=law, u_end=args.u_end,
                           numerics=Numerics(dt=args.dt, record_du=args.record_du),
-                          snapshot_u=args.snapshot_u)
+                          snapshot_u=args.snapshot_u, stop_after_events=args.stop_after_events)
+
+
+def _checkpointer(args, out: Path):
+    from .checkpoint import Checkpointer
+    every_s = args.checkpoint_every_s if args.checkpoint_every_s > 0 else None
+    if args.checkpoint_every is None and every_s is None:
+        return None
+    return Checkpointer(out / "checkpoints", every_steps=args.checkpoint_every, every_s=every_s)
 
 
 def _run(args) -> int:
+    from .checkpoint import CheckpointError
     from .figures import plot_ratio
     from .simulation import Simulation, SimulationError
-    params = _params_from_args(args)
-    out = args.out or Path("runs") / (f"{args.preset}_L{args.L:g}_W{args.W:g}_P{args.p_ext:g}"
-                                      f"_dx{args.dx:g}")
     t0 = time.perf_counter()
-    sim = Simulation(params)
+    if args.resume is not None:
+        out = args.resume
+        try:
+            sim = Simulation.resume(out)
+        except CheckpointError as err:
+            print(f"skfric run: error: {err}", file=sys.stderr)
+            return 2
+        params = sim.params
+        g = params.geometry
+        title = f"L/H={g.L / g.H:g}, W/H={g.W / g.H:g}, P_ext/E={params.loading.p_ext:g}"
+        print(f"skfric run: resuming {out} from {sim.resumed_from.name} at step "
+              f"{sim.loop.steps}, U = {sim.loop.rod_displacement:.6g}", flush=True)
+    else:
+        params = _params_from_args(args)
+        out = args.out or Path("runs") / (f"{args.preset}_L{args.L:g}_W{args.W:g}"
+                                          f"_P{args.p_ext:g}_dx{args.dx:g}")
+        title = f"L/H={args.L:g}, W/H={args.W:g}, P_ext/E={args.p_ext:g}, dx={args.dx:g}"
+        sim = Simulation(params)
     print(f"skfric run: {sim.block.n_dofs} DOFs, {sim.block.bottom_nodes.size} contact nodes, "
           f"dt = {sim.dt:.4g} (stable {sim.dt_stable:.4g}), law {params.law.name}, "
           f"U up to {params.u_end:g} -> {out}", flush=True)
@@ -105,13 +139,16 @@ def _run(args) -> int:
             from .vtk import VTKWriter
             observers.append(VTKWriter(out / "vtk", every=args.vtk_every))
         result = sim.run(out=out, progress=not args.quiet, threads=args.threads,
-                         observers=observers)
+                         observers=observers, checkpointer=_checkpointer(args, out))
+    except KeyboardInterrupt:
+        print(f"interrupted: partial results in {out}; continue with "
+              f"skfric run --resume {out}", file=sys.stderr)
+        return 130
     except SimulationError as err:
         print(f"error: {err}; partial results in {out}", file=sys.stderr)
         plot_ratio(err.result, out / "ratio_vs_U.png")
         return 1
-    plot_ratio(result, out / "ratio_vs_U.png",
-               title=f"L/H={args.L:g}, W/H={args.W:g}, P_ext/E={args.p_ext:g}, dx={args.dx:g}")
+    plot_ratio(result, out / "ratio_vs_U.png", title=title)
     s = result.summary
     mu_m = ", ".join(f"{m:.4f}" for m in s["mu_m"]) or "none (no slip event yet)"
     print(f"mu_M per cycle: {mu_m}")

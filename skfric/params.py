@@ -218,6 +218,10 @@ class SimulationParams:
         Rod displacement at which the run stops, ``> 0``.
     snapshot_u : tuple of float
         Rod displacements at which interface snapshots are taken.
+    stop_after_events : int or None
+        Stop earlier than ``u_end`` once this many stick-slip events are over (their drop
+        of ``F_T/F_N`` finished: the ratio has climbed again by the run's ``drop``); None
+        runs to ``u_end``.
     """
 
     geometry: Geometry = dataclasses.field(default_factory=Geometry)
@@ -227,8 +231,14 @@ class SimulationParams:
     numerics: Numerics = dataclasses.field(default_factory=Numerics)
     u_end: float = 0.01
     snapshot_u: tuple[float, ...] = ()
+    stop_after_events: int | None = None
 
     def __post_init__(self):
+        if self.stop_after_events is not None and not (
+                isinstance(self.stop_after_events, int)
+                and not isinstance(self.stop_after_events, bool) and self.stop_after_events >= 1):
+            raise ValueError(f"stop_after_events = {self.stop_after_events!r} is outside the "
+                             "allowed range: integers >= 1 or None")
         if not isinstance(self.law, FrictionLaw):
             raise ValueError(f"law = {self.law!r} must be a laws.FrictionLaw instance")
         _positive("u_end", self.u_end)

@@ -29,7 +29,7 @@ PRESETS = tuple(_VALUES)
 def preset(name: str = "iwashita2023", *, L: float = 1.0, W: float = 2.0, H: float = 1.0,
            dx: float = 0.1, p_ext: float = 0.006, v_rod: float | None = None,
            law=None, u_end: float = 0.01, numerics: Numerics | None = None,
-           snapshot_u=()) -> SimulationParams:
+           snapshot_u=(), stop_after_events: int | None = None) -> SimulationParams:
     """Parameters of a named preset, with the block and the load chosen by the caller.
 
     Parameters
@@ -41,6 +41,8 @@ def preset(name: str = "iwashita2023", *, L: float = 1.0, W: float = 2.0, H: flo
         Top pressure in units of ``E``.
     v_rod : float or None
         Rod speed; None takes the preset's. The law's ``v_e`` follows ``0.025 v_rod``.
+    u_end, snapshot_u, stop_after_events
+        See :class:`skfric.params.SimulationParams`.
     law : laws.FrictionLaw or None
         None takes the preset's velocity-weakening law.
     """
@@ -58,6 +60,7 @@ def preset(name: str = "iwashita2023", *, L: float = 1.0, W: float = 2.0, H: flo
         numerics=numerics or Numerics(),
         u_end=u_end,
         snapshot_u=tuple(snapshot_u),
+        stop_after_events=stop_after_events,
     )
 
 

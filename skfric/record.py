@@ -92,12 +92,61 @@ class Recorder:
         return {k: np.array([s[k] for s in self.snapshots]) for k in self.snapshots[0]}
 
 
+class DropTracker:
+    """Streaming hysteresis scan for the maxima of a signal that are followed by a drop.
+
+    Track the running maximum; once the signal falls more than ``drop`` below it, that
+    maximum is a peak, and the scan tracks the minimum until the signal rises more than
+    ``drop`` above it again: that event is then *finished*. A maximum still rising at the end
+    of the record is not a peak.
+
+    Parameters
+    ----------
+    drop : float
+        The smallest fall that counts as a slip event (units of the signal), ``> 0``.
+
+    Attributes
+    ----------
+    peaks : list of int
+        Indices (in push order) of the confirmed peaks.
+    finished : int
+        Events whose drop is over (the signal has climbed ``drop`` above its minimum).
+    """
+
+    def __init__(self, drop: float):
+        if not drop > 0:
+            raise ValueError(f"drop = {drop!r} is outside the allowed range (0, inf)")
+        self.drop = float(drop)
+        self.peaks: list[int] = []
+        self.finished = 0
+        self._rising = True
+        self._best = (0, -np.inf)  # index and value of the running extremum
+        self._n = 0
+
+    def push(self, x: float) -> None:
+        """Scan the next value of the signal."""
+        i, best = self._best
+        if self._rising:
+            if x > best:
+                self._best = (self._n, x)
+            elif x < best - self.drop:
+                self.peaks.append(i)
+                self._rising = False
+                self._best = (self._n, x)
+        else:
+            if x < best:
+                self._best = (self._n, x)
+            elif x > best + self.drop:
+                self.finished += 1
+                self._rising = True
+                self._best = (self._n, x)
+        self._n += 1
+
+
 def peaks_before_drops(ratio: np.ndarray, drop: float) -> np.ndarray:
     """Indices of the maxima of ``ratio`` that are followed by a fall of more than ``drop``.
 
-    A hysteresis scan: track the running maximum; once the signal falls ``drop`` below it,
-    that maximum is a peak, and the scan tracks the minimum until the signal rises ``drop``
-    above it again. A maximum still rising at the end of the record is not a peak.
+    See :class:`DropTracker` for the scan.
 
     Parameters
     ----------
@@ -106,23 +155,7 @@ def peaks_before_drops(ratio: np.ndarray, drop: float) -> np.ndarray:
     drop : float
         The smallest fall that counts as a slip event (same units as ``ratio``), ``> 0``.
     """
-    if drop <= 0:
-        raise ValueError(f"drop = {drop!r} is outside the allowed range (0, inf)")
-    peaks = []
-    rising = True
-    best = 0
-    for i, x in enumerate(ratio):
-        if rising:
-            if x > ratio[best]:
-                best = i
-            elif x < ratio[best] - drop:
-                peaks.append(best)
-                rising = False
-                best = i
-        else:
-            if x < ratio[best]:
-                best = i
-            elif x > ratio[best] + drop:
-                rising = True
-                best = i
-    return np.asarray(peaks, dtype=np.int64)
+    tracker = DropTracker(drop)
+    for x in ratio:
+        tracker.push(float(x))
+    return np.asarray(tracker.peaks, dtype=np.int64)

@@ -13,7 +13,8 @@ from .loop import ContactLoop, stable_dt
 from .mesh import build_mesh, pressure_load
 from .params import SimulationParams
 from .presets import VE_OVER_VROD
-from .record import COLUMN, Recorder, peaks_before_drops
+from . import checkpoint, events
+from .record import COLUMN, DropTracker, Recorder, peaks_before_drops
 from .results import Result, versions
 from .stencil import build_stencil
 from .threads import ThreadTuner
@@ -64,15 +65,51 @@ class Simulation:
         self.f_n = load.p_ext * params.geometry.area
         self.recorder = Recorder(self.block.bottom_area, self.f_n,
                                  slip_threshold=VE_OVER_VROD * load.v_rod)
+        self._stage = None  # bookkeeping of the loading stage, once it has started
+        self.resumed_from = None
 
     @property
     def steps_per_record(self) -> int:
         return max(1, int(round(self.params.record_du / (self.params.loading.v_rod * self.dt))))
 
+    @classmethod
+    def resume(cls, folder) -> "Simulation":
+        """Set up a run again from the newest good checkpoint in ``folder``.
+
+        ``folder`` is a result folder (its ``checkpoints/`` subfolder is used) or a checkpoint
+        folder. :meth:`run` then continues where the checkpoint left off.
+
+        Raises
+        ------
+        skfric.checkpoint.CheckpointError
+            When there is no usable checkpoint.
+        """
+        folder = Path(folder)
+        if (folder / "checkpoints").is_dir():
+            folder = folder / "checkpoints"
+        data = checkpoint.latest(folder)
+        if data is None:
+            raise checkpoint.CheckpointError(f"no checkpoint in {folder} to resume from")
+        sim = cls(data["params"])
+        sim._stage = checkpoint.restore(sim, data)
+        sim.resumed_from = data["path"]
+        return sim
+
+    def checkpoint(self, folder) -> Path:
+        """Write a checkpoint of the loading stage now (see :mod:`skfric.checkpoint`)."""
+        if self._stage is None:
+            raise RuntimeError("a checkpoint needs a run in its loading stage")
+        stage = dict(self._stage, wall_s=self._stage["wall_s"]
+                     + time.perf_counter() - self._wall_start)
+        return checkpoint.save(folder, self, stage)
+
     def run(self, out: str | Path | None = None, progress: bool = False,
             drop: float = 0.01, observers: Sequence[Callable[["Simulation"], None]] = (),
-            threads="auto") -> Result:
+            threads="auto", checkpointer: checkpoint.Checkpointer | None = None) -> Result:
         """Relax under the load, then push with the rod up to ``u_end``.
+
+        A simulation made by :meth:`resume` skips the relaxation and continues its loading
+        stage from the checkpoint.
 
         Parameters
         ----------
@@ -81,14 +118,18 @@ class Simulation:
         progress : bool
             Show a progress bar with U and F_T/F_N.
         drop : float
-            Smallest fall of F_T/F_N that counts as a slip event for ``mu_m``.
+            Smallest fall of F_T/F_N that counts as a slip event for ``mu_m`` (and for
+            ``params.stop_after_events``).
         observers : sequence of callables
             Each is called as ``observer(simulation)`` after every record of the loading
-            stage (to write VTK frames, checkpoints, ...); it may read ``simulation.loop``,
+            stage (to write VTK frames, ...); it may read ``simulation.loop``,
             ``simulation.recorder`` and ``simulation.block`` but must not change them.
         threads : int or "auto"
             numba threads for the loading stage; "auto" keeps measuring and uses the fastest
             count (see :mod:`skfric.threads`). The results do not depend on it.
+        checkpointer : skfric.checkpoint.Checkpointer or None
+            Writes periodic checkpoints after the records, and a last one when the run
+            completes (its final state).
 
         Raises
         ------
@@ -98,32 +139,45 @@ class Simulation:
         """
         p = self.params
         loop, rec = self.loop, self.recorder
-        wall0 = time.perf_counter()
+        self._wall_start = time.perf_counter()
         tuner = ThreadTuner(threads)
-        try:
-            relax_t = loop.relax(p.numerics.relax_v_tol * p.loading.v_rod,
-                                 p.numerics.relax_t_max, on_chunk=tuner.measured)
-        except BaseException:
-            tuner.restore()
-            raise
-        relax_s = time.perf_counter() - wall0
-        rec.record(loop)
-        pending = sorted(p.snapshot_u)
-        energy0 = loop.kinetic_energy() + loop.elastic_energy()
+        fresh = self._stage is None
+        if fresh:
+            try:
+                relax_t = loop.relax(p.numerics.relax_v_tol * p.loading.v_rod,
+                                     p.numerics.relax_t_max, on_chunk=tuner.measured)
+            except BaseException:
+                tuner.restore()
+                raise
+            rec.record(loop)
+            self._stage = {"relax_time": relax_t,
+                           "relax_wall_s": time.perf_counter() - self._wall_start,
+                           "energy0": loop.kinetic_energy() + loop.elastic_energy(),
+                           "loop_wall_s": 0.0, "wall_s": 0.0}
+        stage = self._stage
+        drops = DropTracker(drop)
+        for row in rec.rows:
+            drops.push(row[COLUMN["ratio"]])
+        # a checkpoint is written after the snapshots due at its record were taken
+        pending = sorted(u for u in p.snapshot_u if fresh or u > loop.rod_displacement)
         n = self.steps_per_record
         bar = _progress_bar(p.u_end, progress)
+        bar.update(min(loop.rod_displacement, p.u_end))
         status, message = "completed", ""
-        loop_s = 0.0
         try:
             while loop.rod_displacement < p.u_end:
+                if p.stop_after_events is not None and drops.finished >= p.stop_after_events:
+                    break
                 t1 = time.perf_counter()
                 done = loop.advance(n)
                 chunk_s = time.perf_counter() - t1
-                loop_s += chunk_s
+                stage["loop_wall_s"] += chunk_s
                 tuner.measured(chunk_s, done)
                 row = rec.record(loop)
+                drops.push(row[COLUMN["ratio"]])
                 kinetic, elastic = row[COLUMN["kinetic"]], row[COLUMN["elastic"]]
-                works = abs(row[COLUMN["rod_work"]]) + abs(row[COLUMN["pressure_work"]]) + energy0
+                works = (abs(row[COLUMN["rod_work"]]) + abs(row[COLUMN["pressure_work"]])
+                         + stage["energy0"])
                 if done < n or not np.isfinite(kinetic + elastic):
                     status = "blew-up"
                 elif kinetic + elastic > 100.0 * works + 1e-300:
@@ -138,14 +192,19 @@ class Simulation:
                     rec.snapshot(loop)
                 for observer in observers:
                     observer(self)
+                if checkpointer is not None:
+                    checkpointer(self)
                 bar.update(min(loop.rod_displacement, p.u_end) - bar.n)
                 bar.set_postfix_str(f"F_T/F_N={row[COLUMN['ratio']]:.4f}", refresh=False)
+            if status == "completed" and checkpointer is not None:
+                checkpointer.write(self)
         except KeyboardInterrupt:
             status, message = "interrupted", "interrupted by the user"
         finally:
             bar.close()
             tuner.restore()
-        result = self._result(status, time.perf_counter() - wall0, relax_t, relax_s, loop_s, drop)
+        wall_s = stage["wall_s"] + time.perf_counter() - self._wall_start
+        result = self._result(status, wall_s, drop)
         if out is not None:
             result.save(out)
         if status == "blew-up":
@@ -154,11 +213,12 @@ class Simulation:
             raise KeyboardInterrupt(message)
         return result
 
-    def _result(self, status, wall_s, relax_t, relax_s, loop_s, drop) -> Result:
+    def _result(self, status, wall_s, drop) -> Result:
         series = self.recorder.series()
         peaks = peaks_before_drops(series["ratio"], drop)
         mu_m = [float(series["ratio"][i]) for i in peaks]
         steps = self.loop.steps
+        loop_s = self._stage["loop_wall_s"]
         ndof = self.block.n_dofs
         summary = {
             "status": status,
@@ -172,18 +232,21 @@ class Simulation:
             "dt_stable": self.dt_stable,
             "n_dofs": ndof,
             "n_bottom": int(self.block.bottom_nodes.size),
-            "relax_time": relax_t,
-            "relax_wall_s": relax_s,
+            "relax_time": self._stage["relax_time"],
+            "relax_wall_s": self._stage["relax_wall_s"],
             "assembly_wall_s": self.assembly_s,
             "wall_s": wall_s,
             "step_us": 1e6 * loop_s / steps if steps else None,
             "ns_per_dof_step": 1e9 * loop_s / (steps * ndof) if steps else None,
+            "resumed_from": str(self.resumed_from) if self.resumed_from else None,
             "params": self.params.describe(),
             "versions": versions(),
         }
         interface = {"x": self.block.bottom_xy[:, 0], "y": self.block.bottom_xy[:, 1],
                      "area": self.block.bottom_area, **self.recorder.snapshot_arrays()}
-        return Result(summary=summary, series=series, interface=interface)
+        result = Result(summary=summary, series=series, interface=interface)
+        summary.update(events.summary_entries(result, drop=drop))
+        return result
 
 
 def run(params: SimulationParams, out=None, progress: bool = False, **kwargs) -> Result:

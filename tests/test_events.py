@@ -180,7 +180,11 @@ def test_real_run_mu_m_is_the_cycle_maximum_and_events_are_bulk():
     entries = events.summary_entries(r)
     assert entries["mu_m_stationary"] == a.stationary.mu_m
     json.dumps(entries)
-    annotated = events.annotate(r)
-    assert annotated.summary["events"] == entries["events"] and "events" not in r.summary
+    # the run put the same entries into its summary (and so into summary.json)
+    assert r.summary["events"] == entries["events"]
+    assert r.summary["mu_m_stationary"] == entries["mu_m_stationary"]
+    annotated = events.annotate(r, drop=0.02)
+    assert annotated.summary["event_settings"]["drop"] == 0.02
+    assert r.summary["event_settings"]["drop"] == 0.01
     U, area = events.precursor_area(r)
     assert area.max() == pytest.approx(1.0) and np.all(area >= 0)

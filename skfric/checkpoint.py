@@ -1,0 +1,249 @@
+"""Checkpoints of a run: everything it needs to continue, bit for bit.
+
+A checkpoint is one ``.npz`` file (uncompressed: it is written often and read rarely) in the
+run's ``checkpoints/`` folder, named by the step count. It holds
+
+* the state of the :class:`skfric.loop.ContactLoop` (``u``, ``v``, the contact and friction
+  arrays, the law's state variables, the energy accumulators, the work arrays, ``t`` and the
+  step count),
+* the recorder (every time-series row and every interface snapshot so far),
+* the stage bookkeeping of :class:`skfric.simulation.Simulation` (relaxation time, the
+  initial energy, wall times), as JSON,
+* the parameters, pickled, so that ``skfric run --resume DIR`` needs nothing else,
+* a SHA-256 checksum over all of the above.
+
+The scheme is deterministic and the threads never reduce, so a run resumed from a checkpoint
+at the same record schedule repeats the uninterrupted run exactly. The file is written to a
+temporary name and renamed, so a killed process leaves either the old set of checkpoints or
+the new one; a truncated or corrupted file fails its checksum (or its zip CRC) and
+:func:`latest` falls back to the previous one.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import pickle
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+#: Version of the checkpoint layout.
+FORMAT = 1
+
+#: ContactLoop arrays saved and restored (attribute names).
+LOOP_ARRAYS = ("u", "v", "rod_u0", "normal", "traction", "speed", "rod_force", "energy",
+               "law_state")
+
+_PATTERN = "ckpt-*.npz"
+
+
+class CheckpointError(RuntimeError):
+    """A checkpoint that cannot be used (missing, corrupted, or of another run)."""
+
+
+def _checksum(arrays: dict[str, np.ndarray]) -> str:
+    digest = hashlib.sha256()
+    for name in sorted(arrays):
+        a = np.ascontiguousarray(arrays[name])
+        digest.update(name.encode())
+        digest.update(str(a.dtype).encode() + str(a.shape).encode())
+        digest.update(a.tobytes())
+    return digest.hexdigest()
+
+
+def _bytes(obj: bytes) -> np.ndarray:
+    return np.frombuffer(obj, dtype=np.uint8)
+
+
+def save(folder, sim, stage: dict) -> Path:
+    """Write a checkpoint of ``sim`` (a :class:`skfric.simulation.Simulation`) atomically.
+
+    Parameters
+    ----------
+    folder : path
+        The checkpoint folder (created).
+    sim : Simulation
+    stage : dict
+        JSON-ready bookkeeping of the run stage (see :meth:`Simulation.run`).
+
+    Returns
+    -------
+    Path
+        The file written, ``folder/ckpt-<steps>.npz``.
+    """
+    loop, rec = sim.loop, sim.recorder
+    arrays = {f"loop_{name}": np.asarray(getattr(loop, name)) for name in LOOP_ARRAYS}
+    for k, work in enumerate(loop._work):
+        arrays[f"work_{k}"] = work
+    arrays["rows"] = np.array(rec.rows, dtype=float).reshape(len(rec.rows), -1)
+    for name, data in rec.snapshot_arrays().items():
+        arrays[f"snap_{name}"] = data
+    meta = {"format": FORMAT, "t": loop.t, "steps": loop.steps, "dt": sim.dt,
+            "n_snapshots": len(rec.snapshots), "written": time.time(), "stage": stage,
+            "params": sim.params.describe()}
+    arrays["meta"] = _bytes(json.dumps(meta).encode())
+    arrays["params_pickle"] = _bytes(pickle.dumps(sim.params))
+    arrays["checksum"] = _bytes(_checksum(arrays).encode())
+
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / f"ckpt-{loop.steps:012d}.npz"
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "wb") as fh:
+        np.savez(fh, **arrays)
+        fh.flush()
+        os.fsync(fh.fileno())
+    os.replace(tmp, path)
+    return path
+
+
+def load(path) -> dict:
+    """Read and verify one checkpoint file.
+
+    Returns
+    -------
+    dict
+        ``meta`` (dict), ``params`` (SimulationParams) and the arrays by name.
+
+    Raises
+    ------
+    CheckpointError
+        When the file is unreadable, truncated or fails its checksum.
+    """
+    path = Path(path)
+    try:
+        with np.load(path, allow_pickle=False) as f:
+            arrays = {k: f[k] for k in f.files}
+    except Exception as err:  # zipfile, OSError, ValueError: all mean "not a good file"
+        raise CheckpointError(f"checkpoint {path} is unreadable or truncated ({err})") from err
+    stored = arrays.pop("checksum", None)
+    if stored is None or bytes(stored).decode() != _checksum(arrays):
+        raise CheckpointError(f"checkpoint {path} fails its checksum (corrupted)")
+    meta = json.loads(bytes(arrays.pop("meta")).decode())
+    if meta.get("format") != FORMAT:
+        raise CheckpointError(f"checkpoint {path} has format {meta.get('format')}, "
+                              f"this skfric reads format {FORMAT}")
+    params = pickle.loads(bytes(arrays.pop("params_pickle")))
+    return {"meta": meta, "params": params, **arrays}
+
+
+def files(folder) -> list[Path]:
+    """Checkpoint files of a folder, newest (most steps) first."""
+    return sorted(Path(folder).glob(_PATTERN), reverse=True)
+
+
+def latest(folder) -> dict | None:
+    """The newest checkpoint of ``folder`` that verifies; None when there is none at all.
+
+    A newer file that fails verification is reported with a warning and skipped.
+
+    Raises
+    ------
+    CheckpointError
+        When checkpoint files exist but none verifies.
+    """
+    candidates = files(folder)
+    errors = []
+    for path in candidates:
+        try:
+            data = load(path)
+        except CheckpointError as err:
+            errors.append(str(err))
+            warnings.warn(f"{err}; trying the previous checkpoint", RuntimeWarning,
+                          stacklevel=2)
+            continue
+        data["path"] = path
+        return data
+    if candidates:
+        raise CheckpointError(f"no usable checkpoint in {folder}: " + "; ".join(errors))
+    return None
+
+
+def restore(sim, data: dict) -> dict:
+    """Put a loaded checkpoint back into a freshly set-up ``sim``; return its stage dict.
+
+    Raises
+    ------
+    CheckpointError
+        When the checkpoint belongs to other parameters or another time step.
+    """
+    meta = data["meta"]
+    if meta["params"] != sim.params.describe():
+        raise CheckpointError("the checkpoint was written by a run with other parameters")
+    if meta["dt"] != sim.dt:
+        raise CheckpointError(f"the checkpoint's dt = {meta['dt']!r} differs from this "
+                              f"set-up's dt = {sim.dt!r}")
+    loop, rec = sim.loop, sim.recorder
+    for name in LOOP_ARRAYS:
+        getattr(loop, name)[...] = data[f"loop_{name}"]
+    for k, work in enumerate(loop._work):
+        work[:] = data[f"work_{k}"]
+    loop.t = float(meta["t"])
+    loop.steps = int(meta["steps"])
+    rec.rows = [tuple(row) for row in data["rows"]]
+    snaps = {k[len("snap_"):]: v for k, v in data.items() if k.startswith("snap_")}
+    rec.snapshots = [{k: (v[i] if v.ndim > 1 else float(v[i])) for k, v in snaps.items()}
+                     for i in range(meta["n_snapshots"])]
+    return meta["stage"]
+
+
+class Checkpointer:
+    """Observer of :meth:`Simulation.run` that writes checkpoints periodically.
+
+    Parameters
+    ----------
+    folder : path
+        Where the checkpoints go (usually ``<result folder>/checkpoints``).
+    every_steps : int or None
+        Write one when at least this many steps have passed since the last.
+    every_s : float or None
+        Write one when at least this many seconds of wall time have passed since the last.
+        With neither given, every 60 s.
+    keep : int
+        How many of the newest checkpoints to keep (``>= 2``, so that a corrupted newest one
+        still leaves a good one).
+    """
+
+    def __init__(self, folder, every_steps: int | None = None, every_s: float | None = None,
+                 keep: int = 2):
+        if every_steps is not None and not (isinstance(every_steps, int) and every_steps >= 1):
+            raise ValueError(f"every_steps = {every_steps!r} is outside the allowed range: "
+                             "integers >= 1 or None")
+        if every_s is not None and not every_s > 0:
+            raise ValueError(f"every_s = {every_s!r} is outside the allowed range (0, inf)")
+        if not (isinstance(keep, int) and keep >= 2):
+            raise ValueError(f"keep = {keep!r} is outside the allowed range: integers >= 2")
+        if every_steps is None and every_s is None:
+            every_s = 60.0
+        self.folder = Path(folder)
+        self.every_steps, self.every_s, self.keep = every_steps, every_s, keep
+        self._last_steps = None
+        self._last_time = time.monotonic()
+        self.written: list[Path] = []
+
+    def __call__(self, sim) -> None:
+        steps = sim.loop.steps
+        if self._last_steps is None:
+            self._last_steps = steps  # the first call only starts the clocks
+            return
+        due = ((self.every_steps is not None and steps - self._last_steps >= self.every_steps)
+               or (self.every_s is not None
+                   and time.monotonic() - self._last_time >= self.every_s))
+        if due:
+            self.write(sim)
+
+    def write(self, sim) -> Path:
+        """Write a checkpoint now (unless the last one is of this very step) and prune."""
+        if self.written and self._last_steps == sim.loop.steps and self.written[-1].exists():
+            return self.written[-1]
+        path = sim.checkpoint(self.folder)
+        self.written.append(path)
+        self._last_steps = sim.loop.steps
+        self._last_time = time.monotonic()
+        for old in files(self.folder)[self.keep:]:
+            old.unlink(missing_ok=True)
+        return path

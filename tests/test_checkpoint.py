@@ -1,0 +1,152 @@
+"""Checkpoint/restart: a killed run resumes bit for bit; bad checkpoints are detected."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from skfric import Simulation, checkpoint
+from skfric.checkpoint import CheckpointError, Checkpointer
+from skfric.results import Result
+
+from conftest import small_params
+
+# A small box at dx = H/10 through the command line: 1,188 DOFs, 2,000 steps per record.
+CLI_CASE = ["--L", "0.5", "--W", "0.5", "--dx", "0.1", "--u-end", "0.0012", "--threads", "1",
+            "--quiet", "--checkpoint-every", "4000", "--checkpoint-every-s", "0"]
+
+
+def _skfric(*args, **kwargs):
+    return subprocess.Popen([sys.executable, "-m", "skfric.cli", "run", *args],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, **kwargs)
+
+
+def _series(folder):
+    with np.load(folder / "timeseries.npz") as f:
+        return {k: f[k] for k in f.files}
+
+
+def test_a_run_killed_with_sigkill_resumes_bit_for_bit(tmp_path):
+    reference = _skfric(*CLI_CASE, "--out", str(tmp_path / "reference"))
+    killed = _skfric(*CLI_CASE, "--out", str(tmp_path / "killed"))
+    ckpts = tmp_path / "killed" / "checkpoints"
+    deadline = time.monotonic() + 120
+    while not checkpoint.files(ckpts) and killed.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.02)
+    assert killed.poll() is None, "the run ended before it could be killed"
+    os.kill(killed.pid, signal.SIGKILL)
+    killed.wait()
+    assert killed.returncode == -signal.SIGKILL
+    assert not (tmp_path / "killed" / "summary.json").exists()
+    killed_at = checkpoint.latest(ckpts)["meta"]["steps"]
+
+    resumed = _skfric("--resume", str(tmp_path / "killed"), "--quiet", "--threads", "1")
+    out_resumed = resumed.communicate(timeout=300)[0].decode()
+    out_reference = reference.communicate(timeout=300)[0].decode()
+    assert resumed.returncode == 0, out_resumed
+    assert reference.returncode == 0, out_reference
+    assert "resuming" in out_resumed
+
+    a, b = _series(tmp_path / "reference"), _series(tmp_path / "killed")
+    assert a.keys() == b.keys()
+    for name in a:
+        np.testing.assert_array_equal(a[name], b[name], err_msg=name)
+    # the final states (the last checkpoint of each run) are identical too
+    final_a = checkpoint.latest(tmp_path / "reference" / "checkpoints")
+    final_b = checkpoint.latest(ckpts)
+    assert 0 < killed_at < final_b["meta"]["steps"] == final_a["meta"]["steps"]
+    for name in checkpoint.LOOP_ARRAYS:
+        np.testing.assert_array_equal(final_a[f"loop_{name}"], final_b[f"loop_{name}"])
+    summary = Result.load(tmp_path / "killed").summary
+    assert summary["status"] == "completed" and summary["resumed_from"].endswith(".npz")
+    assert summary["mu_m"] == Result.load(tmp_path / "reference").summary["mu_m"]
+
+
+@pytest.fixture(scope="module")
+def checkpointed(tmp_path_factory):
+    """A small run with a checkpoint every 2 records, and its uninterrupted result."""
+    folder = tmp_path_factory.mktemp("ckpt")
+    params = small_params(u_end=1e-3).replace(snapshot_u=(2e-4, 5e-4, 8e-4))
+    sim = Simulation(params)
+    writer = Checkpointer(folder, every_steps=2 * sim.steps_per_record, keep=3)
+    result = sim.run(checkpointer=writer)
+    return folder, writer.written, result
+
+
+def test_keeps_the_newest_checkpoints_and_ends_with_the_final_state(checkpointed):
+    folder, written, result = checkpointed
+    assert len(written) >= 4
+    assert checkpoint.files(folder) == sorted(written[-3:], reverse=True)
+    final = checkpoint.load(written[-1])
+    assert final["meta"]["steps"] == result.summary["steps"]
+    np.testing.assert_array_equal(final["rows"][:, 1], result.series["U"])
+
+
+@pytest.mark.parametrize("damage", ["truncate", "flip"])
+def test_a_damaged_newest_checkpoint_falls_back_to_the_previous_one(checkpointed, tmp_path,
+                                                                    damage):
+    folder, written, result = checkpointed
+    copy = tmp_path / "ckpts"
+    copy.mkdir()
+    for path in checkpoint.files(folder)[:2]:
+        (copy / path.name).write_bytes(path.read_bytes())
+    newest, previous = checkpoint.files(copy)
+    data = bytearray(newest.read_bytes())
+    if damage == "truncate":
+        data = data[: len(data) // 2]
+    else:  # one flipped byte inside the displacement array
+        data[len(data) // 2] ^= 0xFF
+    newest.write_bytes(bytes(data))
+
+    with pytest.raises(CheckpointError, match="truncated|checksum|unreadable"):
+        checkpoint.load(newest)
+    with pytest.warns(RuntimeWarning, match="trying the previous checkpoint"):
+        good = checkpoint.latest(copy)
+    assert good["path"] == previous
+
+    # resuming from the previous one still ends exactly where the uninterrupted run did
+    with pytest.warns(RuntimeWarning):
+        sim = Simulation.resume(copy)
+    again = sim.run()
+    for name in result.series:
+        np.testing.assert_array_equal(again.series[name], result.series[name], err_msg=name)
+    for name in ("U", "p", "slip_speed"):
+        np.testing.assert_array_equal(again.interface[name], result.interface[name])
+
+    previous.write_bytes(previous.read_bytes()[:100])
+    with pytest.warns(RuntimeWarning), pytest.raises(CheckpointError, match="no usable"):
+        checkpoint.latest(copy)
+
+
+def test_resume_refuses_other_parameters_and_empty_folders(checkpointed, tmp_path):
+    folder, written, _ = checkpointed
+    with pytest.raises(CheckpointError, match="no checkpoint"):
+        Simulation.resume(tmp_path)
+    data = checkpoint.load(written[-1])
+    other = Simulation(data["params"].replace(loading__p_ext=0.005))
+    with pytest.raises(CheckpointError, match="other parameters"):
+        checkpoint.restore(other, data)
+
+
+@pytest.mark.parametrize("kwargs, name", [({"every_steps": 0}, "every_steps"),
+                                          ({"every_s": -1.0}, "every_s"),
+                                          ({"keep": 1}, "keep")])
+def test_checkpointer_rejects_bad_settings(tmp_path, kwargs, name):
+    with pytest.raises(ValueError, match=name):
+        Checkpointer(tmp_path, **kwargs)
+
+
+def test_stop_after_events_ends_the_run_once_the_drop_is_over():
+    params = small_params(u_end=0.05)
+    one = Simulation(params.replace(stop_after_events=1)).run()
+    assert len(one.mu_m) == 1
+    assert one.series["U"][-1] < 0.05
+    # the drop is complete: the ratio has climbed back by more than `drop` from its minimum
+    after = one.series["ratio"][np.argmax(one.series["ratio"]):]
+    assert after[-1] > after.min() + 0.01
+    with pytest.raises(ValueError, match="stop_after_events"):
+        params.replace(stop_after_events=0)
