@@ -10,7 +10,7 @@ from pathlib import Path
 
 import laws
 
-from . import figures_cli, presets
+from . import figures_cli, presets, sweep_cli
 from .analysis import theory_cli
 
 #: Default final rod displacement of ``skfric run``: just past the first bulk slip of the
@@ -166,6 +166,7 @@ def main(argv=None) -> int:
     _add_bench_parser(sub)
     theory_cli.add_parser(sub)
     figures_cli.add_parser(sub)
+    sweep_cli.add_parser(sub)
     args = parser.parse_args(argv)
     try:
         if args.command == "run":
@@ -176,6 +177,8 @@ def main(argv=None) -> int:
             return theory_cli.main(args)
         if args.command == "figures":
             return figures_cli.main(args)
+        if args.command == "sweep":
+            return sweep_cli.main(args)
     except ValueError as err:  # invalid parameters: a clear message, no traceback
         parser.exit(2, f"skfric {args.command}: error: {err}\n")
     return 0

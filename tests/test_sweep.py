@@ -1,0 +1,91 @@
+"""Sweeps on a local dask cluster: completion, fault isolation, worker death, no double work."""
+
+import json
+import os
+import signal
+import time
+
+import pytest
+
+from skfric import sweep
+from skfric.sweep import Case, grid
+
+pytest.importorskip("distributed")
+
+# small boxes at dx = H/10 (1,188 and 2,178 DOFs), 2,000 steps per record
+FIXED = {"L": 0.5, "dx": 0.1, "u_end": 0.0008}
+
+
+def test_grid_names_cases_by_the_settings_that_vary():
+    cases = grid({"W": [0.5, 1.0], "p_ext": [0.004, 0.006], "L": [0.5]}, fixed={"dx": 0.1})
+    assert [c.name for c in cases] == ["W0.5_P0.004", "W0.5_P0.006", "W1_P0.004", "W1_P0.006"]
+    assert cases[3].settings == {"dx": 0.1, "W": 1.0, "p_ext": 0.006, "L": 0.5}
+    p = cases[3].params()
+    assert (p.geometry.W, p.loading.p_ext, p.geometry.L) == (1.0, 0.006, 0.5)
+
+
+def test_case_settings_are_checked_with_clear_errors():
+    with pytest.raises(ValueError, match="unknown sweep setting.*nu"):
+        Case("a", {"nu": 0.3}).params()
+    with pytest.raises(ValueError, match="p_ext"):
+        Case("a", {"p_ext": -1.0}).params()
+    with pytest.raises(ValueError, match="snapshot_du"):
+        Case("a", {"snapshot_du": 0.0}).params()
+    snaps = Case("a", {"u_end": 1e-3, "snapshot_du": 2.5e-4}).params().snapshot_u
+    assert snaps == pytest.approx((2.5e-4, 5e-4, 7.5e-4, 1e-3))
+    with pytest.raises(ValueError, match="retries"):
+        sweep.run_sweep([], "unused", retries=-1)
+
+
+def _kill_a_worker_with_a_checkpoint(root, killed):
+    """on_started hook: SIGKILL the worker of the first case that has written a checkpoint."""
+    def hook(client):
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline:
+            for folder in sorted((root / "cases").glob("*")):
+                ckpts = list((folder / "checkpoints").glob("ckpt-*.npz"))
+                progress = folder / "progress.json"
+                if ckpts and progress.exists() and not (folder / "summary.json").exists():
+                    try:
+                        pid = json.loads(progress.read_text())["pid"]
+                    except (OSError, ValueError):
+                        continue
+                    os.kill(pid, signal.SIGKILL)
+                    killed.append(folder.name)
+                    return
+            time.sleep(0.05)
+    return hook
+
+
+def test_sweep_survives_a_killed_worker_isolates_a_bad_case_and_never_works_twice(tmp_path):
+    cases = grid({"W": [0.5, 1.0], "p_ext": [0.004, 0.006]}, fixed=FIXED)
+    cases.append(Case("invalid", {**FIXED, "W": 0.5, "p_ext": -0.006}))
+    killed = []
+    rows = sweep.run_sweep(cases, tmp_path, workers=2, checkpoint_every_steps=4000,
+                           progress=False,
+                           on_started=_kill_a_worker_with_a_checkpoint(tmp_path, killed))
+    by_name = {r["case"]: r for r in rows}
+    assert killed, "no worker was killed"
+    for case in cases[:4]:
+        assert by_name[case.name]["status"] == "completed", by_name[case.name]
+    assert by_name["invalid"]["status"] == "failed"
+    assert "p_ext" in by_name["invalid"]["error"]
+    # the killed case went on from its checkpoint, not from the start
+    summary = json.loads((tmp_path / "cases" / killed[0] / "summary.json").read_text())
+    assert summary["resumed_from"] is not None and by_name[killed[0]]["resumed"] is True
+
+    # the table matches the per-case summary files
+    table = {r["case"]: r for r in sweep.read_table(tmp_path / "sweep.csv")}
+    assert set(table) == set(by_name)
+    for case in cases[:4]:
+        s = json.loads((tmp_path / "cases" / case.name / "summary.json").read_text())
+        assert int(table[case.name]["steps"]) == s["steps"]
+        assert float(table[case.name]["wall_s"]) == s["wall_s"]
+        assert float(table[case.name]["p_ext"]) == s["params"]["loading"]["p_ext"]
+
+    # the same sweep again: nothing runs, nothing is rewritten
+    stamps = {p: p.stat().st_mtime_ns for p in (tmp_path / "cases").rglob("summary.json")}
+    again = sweep.run_sweep(cases, tmp_path, workers=2, progress=False,
+                            on_started=lambda client: pytest.fail("a cluster was started"))
+    assert again == rows
+    assert stamps == {p: p.stat().st_mtime_ns for p in (tmp_path / "cases").rglob("summary.json")}
