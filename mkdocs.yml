@@ -11,6 +11,7 @@ nav:
   - Friction laws: laws.md
   - Simplified models: analysis.md
   - Reproducing the paper: reproducing.md
+  - Long runs and sweeps: sweeps.md
   - API reference: api.md
 plugins:
   - search

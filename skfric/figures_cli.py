@@ -66,8 +66,17 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def find_runs(source: Path) -> list[Path]:
-    """Result folders under ``source`` (itself, or every folder below with a summary.json)."""
+    """Result folders under ``source``: itself, the completed cases of a sweep (``source`` is
+    a sweep folder or its ``sweep.csv``), or every folder below with a summary.json."""
     source = Path(source)
+    table = source if source.suffix == ".csv" else source / "sweep.csv"
+    if table.is_file():
+        from .sweep import read_table
+        runs = [table.parent / row["folder"] for row in read_table(table)
+                if row["status"] == "completed"]
+        if not runs:
+            raise ValueError(f"--from {str(source)!r}: the sweep has no completed case yet")
+        return runs
     if not source.is_dir():
         raise ValueError(f"--from {str(source)!r} is not a folder")
     if (source / "summary.json").exists():
@@ -82,8 +91,11 @@ def find_runs(source: Path) -> list[Path]:
 
 
 def _tag(run: Path, source: Path) -> str:
-    rel = run.relative_to(source) if run != source else Path(run.name)
-    return "__".join(rel.parts) or run.name
+    base = source.parent if source.is_file() else source
+    rel = run.relative_to(base) if run != base else Path(run.name)
+    parts = rel.parts[1:] if (base / "sweep.csv").is_file() and rel.parts[:1] == ("cases",) \
+        else rel.parts
+    return "__".join(parts) or run.name
 
 
 def _suffix_s12(point: F.RunPoint) -> str:
