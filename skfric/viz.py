@@ -304,15 +304,15 @@ def animate_interface(result, path, fields=("slip", "fric_over_p", "p"), every: 
         if f not in snap:
             raise ValueError(f"fields: {f!r} is not a snapshot field")
     if suffix == ".mp4":
-        try:
-            import imageio.v2 as imageio  # noqa: F401
-            import imageio_ffmpeg  # noqa: F401
+        try:  # checked before the rendering, which takes a while
+            import importlib
+            importlib.import_module("imageio.v2")
+            importlib.import_module("imageio_ffmpeg")
         except ImportError as err:
             raise ValueError("path = .mp4 needs imageio and imageio-ffmpeg "
                              "(pip install imageio imageio-ffmpeg); use .gif otherwise") from err
     pv = configure_offscreen()
     law = result.summary["params"]["law"]
-    L = result.summary["params"]["geometry"]["L"]
     frames_idx = list(range(0, n, every))
     plotter = pv.Plotter(off_screen=True, shape=(1, len(fields)),
                          window_size=[panel_px[0] * len(fields), panel_px[1]], border=False)
