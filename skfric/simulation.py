@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import contextlib
+import signal
+import threading
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -165,41 +168,38 @@ class Simulation:
         bar.update(min(loop.rod_displacement, p.u_end))
         status, message = "completed", ""
         try:
-            while loop.rod_displacement < p.u_end:
-                if p.stop_after_events is not None and drops.finished >= p.stop_after_events:
-                    break
-                t1 = time.perf_counter()
-                done = loop.advance(n)
-                chunk_s = time.perf_counter() - t1
-                stage["loop_wall_s"] += chunk_s
-                tuner.measured(chunk_s, done)
-                row = rec.record(loop)
-                drops.push(row[COLUMN["ratio"]])
-                kinetic, elastic = row[COLUMN["kinetic"]], row[COLUMN["elastic"]]
-                works = (abs(row[COLUMN["rod_work"]]) + abs(row[COLUMN["pressure_work"]])
-                         + stage["energy0"])
-                if done < n or not np.isfinite(kinetic + elastic):
-                    status = "blew-up"
-                elif kinetic + elastic > 100.0 * works + 1e-300:
-                    status = "blew-up"
-                if status != "completed":
-                    message = (f"blow-up (non-finite state or runaway energy) at step "
-                               f"{loop.steps}, t = {loop.t:.6g}, U = {loop.rod_displacement:.6g}"
-                               f" (dt = {self.dt:.3g}); the record up to there is kept")
-                    break
-                while pending and loop.rod_displacement >= pending[0]:
-                    pending.pop(0)
-                    rec.snapshot(loop)
-                for observer in observers:
-                    observer(self)
-                if checkpointer is not None:
-                    checkpointer(self)
-                bar.update(min(loop.rod_displacement, p.u_end) - bar.n)
-                bar.set_postfix_str(f"F_T/F_N={row[COLUMN['ratio']]:.4f}", refresh=False)
-            if status == "completed" and checkpointer is not None:
-                checkpointer.write(self)
-        except KeyboardInterrupt:
-            status, message = "interrupted", "interrupted by the user"
+            with interrupt_on_sigterm():
+                while loop.rod_displacement < p.u_end:
+                    stop = p.stop_after_events
+                    if stop is not None and drops.finished >= stop:
+                        break
+                    t1 = time.perf_counter()
+                    done = loop.advance(n)
+                    chunk_s = time.perf_counter() - t1
+                    stage["loop_wall_s"] += chunk_s
+                    tuner.measured(chunk_s, done)
+                    row = rec.record(loop)
+                    drops.push(row[COLUMN["ratio"]])
+                    if done < n or _runaway(row, stage["energy0"]):
+                        status = "blew-up"
+                        message = (f"blow-up (non-finite state or runaway energy) at step "
+                                   f"{loop.steps}, t = {loop.t:.6g}, U = "
+                                   f"{loop.rod_displacement:.6g} (dt = {self.dt:.3g}); the "
+                                   "record up to there is kept")
+                        break
+                    while pending and loop.rod_displacement >= pending[0]:
+                        pending.pop(0)
+                        rec.snapshot(loop)
+                    for observer in observers:
+                        observer(self)
+                    if checkpointer is not None:
+                        checkpointer(self)
+                    bar.update(min(loop.rod_displacement, p.u_end) - bar.n)
+                    bar.set_postfix_str(f"F_T/F_N={row[COLUMN['ratio']]:.4f}", refresh=False)
+                if status == "completed" and checkpointer is not None:
+                    checkpointer.write(self)
+        except KeyboardInterrupt:  # Ctrl-C or SIGTERM: keep the record
+            status, message = "interrupted", "interrupted (Ctrl-C or SIGTERM)"
         finally:
             bar.close()
             tuner.restore()
@@ -247,6 +247,30 @@ class Simulation:
         result = Result(summary=summary, series=series, interface=interface)
         summary.update(events.summary_entries(result, drop=drop))
         return result
+
+
+def _runaway(row, energy0: float) -> bool:
+    """A non-finite state, or kinetic + elastic energy far above all the work put in."""
+    energy = row[COLUMN["kinetic"]] + row[COLUMN["elastic"]]
+    works = abs(row[COLUMN["rod_work"]]) + abs(row[COLUMN["pressure_work"]]) + energy0
+    return not np.isfinite(energy) or energy > 100.0 * works + 1e-300
+
+
+@contextlib.contextmanager
+def interrupt_on_sigterm():
+    """Make SIGTERM (a batch system's or ``kill``'s stop) interrupt a run like Ctrl-C, so that
+    it keeps its record; only in the main thread, where Python handles signals."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt(f"signal {signum}")
+    previous = signal.signal(signal.SIGTERM, interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 def run(params: SimulationParams, out=None, progress: bool = False, **kwargs) -> Result:

@@ -316,10 +316,14 @@ def run_sweep(cases: Sequence[Case], root, *, scheduler: str | None = None,
     import dask
     from distributed import Client, LocalCluster
 
+    from .simulation import interrupt_on_sigterm
+
     cpus = os.cpu_count() or 1
     n_workers = workers or min(len(todo), cpus)
     threads = threads_per_case or max(1, cpus // n_workers)
-    with dask.config.set({"distributed.scheduler.allowed-failures": retries}):
+    # SIGTERM, like Ctrl-C, closes the local cluster on the way out: no orphaned workers
+    with dask.config.set({"distributed.scheduler.allowed-failures": retries}), \
+            interrupt_on_sigterm():
         if scheduler is None:
             cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
                                    dashboard_address=":0")

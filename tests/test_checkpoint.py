@@ -150,3 +150,26 @@ def test_stop_after_events_ends_the_run_once_the_drop_is_over():
     assert after[-1] > after.min() + 0.01
     with pytest.raises(ValueError, match="stop_after_events"):
         params.replace(stop_after_events=0)
+
+
+def test_sigterm_keeps_the_record_and_the_run_resumes_to_the_end(tmp_path):
+    out = tmp_path / "run"
+    run = _skfric(*CLI_CASE, "--out", str(out))
+    deadline = time.monotonic() + 120
+    while not checkpoint.files(out / "checkpoints") and run.poll() is None \
+            and time.monotonic() < deadline:
+        time.sleep(0.02)
+    assert run.poll() is None, "the run ended before it could be stopped"
+    run.send_signal(signal.SIGTERM)
+    text = run.communicate(timeout=60)[0].decode()
+    assert run.returncode == 130, text
+    assert "--resume" in text
+    stopped = Result.load(out).summary
+    assert stopped["status"] == "interrupted" and stopped["steps"] > 0
+    resumed = _skfric("--resume", str(out), "--quiet", "--threads", "1")
+    assert resumed.wait(timeout=300) == 0
+    done = Result.load(out).summary
+    assert done["status"] == "completed" and done["steps"] > stopped["steps"] - 4000
+    # the record goes on from the checkpoint: no row is repeated or lost
+    U = Result.load(out).series["U"]
+    assert np.all(np.diff(U) > 0) and U[-1] >= 0.0012
