@@ -38,6 +38,9 @@ FORMAT = 1
 LOOP_ARRAYS = ("u", "v", "rod_u0", "normal", "traction", "speed", "rod_force", "energy",
                "law_state")
 
+#: Parameters a resumed run may change: how far it goes and what it records on the way.
+EXTENDABLE = ("u_end", "stop_after_events", "snapshot_u")
+
 _PATTERN = "ckpt-*.npz"
 
 
@@ -166,14 +169,22 @@ def latest(folder) -> dict | None:
 def restore(sim, data: dict) -> dict:
     """Put a loaded checkpoint back into a freshly set-up ``sim``; return its stage dict.
 
+    ``sim`` may differ from the checkpoint's run only in :data:`EXTENDABLE` parameters (to
+    run further, or to add snapshots from here on).
+
     Raises
     ------
     CheckpointError
         When the checkpoint belongs to other parameters or another time step.
     """
     meta = data["meta"]
-    if meta["params"] != sim.params.describe():
-        raise CheckpointError("the checkpoint was written by a run with other parameters")
+    mine, theirs = sim.params.describe(), meta["params"]
+    changed = sorted(k for k in set(mine) | set(theirs)
+                     if k not in EXTENDABLE and mine.get(k) != theirs.get(k))
+    if changed:
+        raise CheckpointError("the checkpoint was written by a run with other parameters ("
+                              + ", ".join(changed) + "); only " + ", ".join(EXTENDABLE)
+                              + " may change on resume")
     if meta["dt"] != sim.dt:
         raise CheckpointError(f"the checkpoint's dt = {meta['dt']!r} differs from this "
                               f"set-up's dt = {sim.dt!r}")

@@ -13,13 +13,20 @@ the elastic limit); ``theta = 1`` is backward Euler on it (L-stable in the dampi
 ``C`` proportional to ``K`` it is stable for ``dt^2 omega^2 <= 4 + 2 c dt`` per mode).
 ``M + theta dt C`` does not change while ``dt`` is constant, so it is factorised once.
 
-The rod, contact and friction corrections are those of
-:func:`skfric.kernels.constrain_and_update` (called as is): each constrained node is
-corrected with its *lumped* mass ``m``, as if the effective mass were diagonal. With the
-non-diagonal ``M + theta dt C`` this is an operator split: the constraint forces act on
-the node alone within the step, and its neighbours only feel them through ``K u`` and
-``C v`` at the next step. Friction stays implicit per node through the law's slip kernel
-(:data:`laws.SLIP_SIGNATURE`), unilateral contact and the rigid rod are unchanged.
+Friction stays implicit per node through the law's slip kernel (:data:`laws.SLIP_SIGNATURE`);
+unilateral contact and the rigid rod are unchanged. Two ways of applying them are offered
+(``interface``):
+
+* ``"split"``: :func:`skfric.kernels.constrain_and_update` on the trial velocity, called as
+  is: each constrained node is corrected with its *lumped* mass, as if the effective mass
+  were diagonal. With the non-diagonal ``M + theta dt C`` this is an operator split, and an
+  inconsistent one: the solve spreads the load of a contact node over its neighbours and
+  the correction takes it back from the node only, so at large steps the block is
+  over-compressed (an O(1) error, see ``docs/performance.md``). Kept for the record.
+* ``"condensed"`` (the default): the interface DOFs (bottom nodes and rod) are condensed
+  exactly (Schur complement, dense, computed once); the rod, contact and friction impulses
+  are found by projected Gauss-Seidel over the interface nodes (:func:`interface_pgs`),
+  each node with the law's slip kernel; the interior follows from a second solve.
 
 Units: dimensionless, ``H = rho = E = 1`` (time in ``H sqrt(rho / E)``).
 
@@ -81,7 +88,7 @@ class _BandedCholesky:
 
 
 @numba.njit(cache=True)
-def interface_pgs(dt, rod_on, n_bottom, n_rod, u_b, v_b, free_b, G, g_diag, slip, law_params,
+def interface_pgs(dt, rod_on, n_bottom, n_rod, u_b, free_b, G, g_diag, slip, law_params,
                   law_state, state0, rod_target, p, v_out, speed, max_sweeps, tol):
     """Projected Gauss-Seidel for the rod, contact and friction impulses on the interface.
 
@@ -96,7 +103,44 @@ def interface_pgs(dt, rod_on, n_bottom, n_rod, u_b, v_b, free_b, G, g_diag, slip
     of the last sweep.
 
     ``G`` is symmetric, so its rows (contiguous) stand for its columns in the updates.
-    Returns the number of sweeps done. ``v_out``: interface velocities at the end.
+
+    Parameters
+    ----------
+    dt : float
+        Time step (time units).
+    rod_on : bool
+        Whether the rod DOFs are prescribed (loading) or free (relaxation, ``p = 0``).
+    n_bottom, n_rod : int
+        Number of bottom nodes and of rod DOFs.
+    u_b : ndarray, shape (n_bottom,)
+        ``u_z`` of the bottom nodes at step n (length units).
+    free_b : ndarray, shape (n,)
+        Interface velocities without any impulse (speed units).
+    G : ndarray, shape (n, n)
+        Interface compliance (speed per impulse, 1 / mass units).
+    g_diag : ndarray, shape (n,)
+        Its diagonal.
+    slip, law_params, law_state
+        The law's slip kernel, parameters and state (updated in place).
+    state0 : ndarray
+        The law state at the start of the step.
+    rod_target : ndarray, shape (n_rod,)
+        Prescribed rod velocities (speed units).
+    p : ndarray, shape (n,)
+        Impulses (force x time), in: initial guess, out: solution.
+    v_out : ndarray, shape (n,)
+        Out: interface velocities ``free_b + G p``.
+    speed : ndarray, shape (n_bottom,)
+        Out: slip speed of each bottom node.
+    max_sweeps : int
+    tol : float
+        Stop when the largest impulse change of a sweep is below ``tol`` times the largest
+        impulse.
+
+    Returns
+    -------
+    int
+        Number of sweeps done. ``v_out``: interface velocities at the end.
     """
     nb3 = 3 * n_bottom
     n = nb3 + n_rod
@@ -200,7 +244,7 @@ class ImplicitViscosityLoop(ContactLoop):
     """
 
     def __init__(self, matrices, f_ext, bottom_nodes, rod_dofs, law, dt, v_rod,
-                 theta: float = 0.5, interface: str = "condensed", solver: str = "banded",
+                 theta: float = 1.0, interface: str = "condensed", solver: str = "banded",
                  max_sweeps: int = 50, tol: float = 1e-6):
         super().__init__(matrices, f_ext, bottom_nodes, rod_dofs, law, dt, v_rod)
         if not 0.5 <= theta <= 1.0:
@@ -286,8 +330,8 @@ class ImplicitViscosityLoop(ContactLoop):
             free_B = v_old_B + self._G @ g  # interface velocities without impulses
             self._state0[:] = self.law_state
             rod_target = (self.rod_u0 + self.v_rod * (t + dt) - self.u[self.rod_dofs]) / dt
-            sweeps = interface_pgs(dt, rod_on, nb, self.rod_dofs.size, self.u[bz], v_old_B,
-                                   free_B, self._G, self._g_diag, self.law.slip,
+            sweeps = interface_pgs(dt, rod_on, nb, self.rod_dofs.size, self.u[bz], free_B,
+                                   self._G, self._g_diag, self.law.slip,
                                    self.law_params, self.law_state, self._state0, rod_target,
                                    self._p, self._vB, self.speed, self.max_sweeps, self.tol)
             self.sweeps.append(sweeps)
@@ -333,7 +377,7 @@ def _factorise(A, solver):
 
 
 def implicit_simulation(params, dt: float | None = None, dt_factor: float | None = None,
-                        theta: float = 0.5, interface: str = "condensed",
+                        theta: float = 1.0, interface: str = "condensed",
                         solver: str = "banded", **kwargs):
     """A :class:`skfric.Simulation` of ``params`` whose loop is an :class:`ImplicitViscosityLoop`.
 

@@ -76,11 +76,18 @@ class Simulation:
         return max(1, int(round(self.params.record_du / (self.params.loading.v_rod * self.dt))))
 
     @classmethod
-    def resume(cls, folder) -> "Simulation":
+    def resume(cls, folder, params: SimulationParams | None = None) -> "Simulation":
         """Set up a run again from the newest good checkpoint in ``folder``.
 
         ``folder`` is a result folder (its ``checkpoints/`` subfolder is used) or a checkpoint
         folder. :meth:`run` then continues where the checkpoint left off.
+
+        Parameters
+        ----------
+        folder : path
+        params : SimulationParams or None
+            None takes the checkpoint's. Others may differ from them only in
+            ``u_end``, ``stop_after_events`` and ``snapshot_u`` (to extend a run).
 
         Raises
         ------
@@ -93,7 +100,7 @@ class Simulation:
         data = checkpoint.latest(folder)
         if data is None:
             raise checkpoint.CheckpointError(f"no checkpoint in {folder} to resume from")
-        sim = cls(data["params"])
+        sim = cls(params if params is not None else data["params"])
         sim._stage = checkpoint.restore(sim, data)
         sim.resumed_from = data["path"]
         return sim

@@ -173,7 +173,7 @@ def run_case(case: Case, root, threads: int = 1, checkpoint_every_s: float = 60.
     try:
         params = case.params()
         if files(folder / "checkpoints"):
-            sim = Simulation.resume(folder)
+            sim = Simulation.resume(folder, params)  # a larger u_end extends the run
         else:
             sim = Simulation(params)
         writer = Checkpointer(folder / "checkpoints", every_steps=checkpoint_every_steps,

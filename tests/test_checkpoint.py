@@ -128,7 +128,7 @@ def test_resume_refuses_other_parameters_and_empty_folders(checkpointed, tmp_pat
         Simulation.resume(tmp_path)
     data = checkpoint.load(written[-1])
     other = Simulation(data["params"].replace(loading__p_ext=0.005))
-    with pytest.raises(CheckpointError, match="other parameters"):
+    with pytest.raises(CheckpointError, match="other parameters .loading."):
         checkpoint.restore(other, data)
 
 
@@ -173,3 +173,15 @@ def test_sigterm_keeps_the_record_and_the_run_resumes_to_the_end(tmp_path):
     # the record goes on from the checkpoint: no row is repeated or lost
     U = Result.load(out).series["U"]
     assert np.all(np.diff(U) > 0) and U[-1] >= 0.0012
+
+
+def test_a_resumed_run_may_go_further_than_its_u_end(checkpointed):
+    folder, written, result = checkpointed
+    params = checkpoint.load(written[-1])["params"]
+    longer = params.replace(u_end=1.5e-3, snapshot_u=params.snapshot_u + (1.2e-3,))
+    extended = Simulation.resume(folder, longer).run()
+    fresh = Simulation(longer).run()
+    for name in fresh.series:
+        np.testing.assert_array_equal(extended.series[name], fresh.series[name], err_msg=name)
+    np.testing.assert_array_equal(extended.interface["U"], fresh.interface["U"])
+    assert extended.series["U"][-1] >= 1.5e-3 > result.series["U"][-1]
