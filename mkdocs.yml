@@ -12,6 +12,7 @@ nav:
   - Simplified models: analysis.md
   - Reproducing the paper: reproducing.md
   - Long runs and sweeps: sweeps.md
+  - Performance: performance.md
   - API reference: api.md
 plugins:
   - search

@@ -8,7 +8,8 @@ Usage (dimensionless units H = rho = E = 1)::
 
 ``run``: relaxation and loading until the first slip event (``stop_after_events=1``), prints
 one JSON line (dt, steps, wall time, us/step, first mu_M and its U). ``step``: cost per step
-of both schemes back to back in one process (median of repeats).
+of both schemes back to back in one process (median of interleaved repeats, as process CPU
+time and as wall time; run single-threaded so that CPU time is the cost on a loaded machine).
 """
 
 from __future__ import annotations
@@ -34,11 +35,13 @@ def run(a):
     if a.scheme == "explicit":
         sim = skfric.Simulation(p)
     else:
-        sim = implicit_simulation(p, dt_factor=a.factor, theta=a.theta)
+        sim = implicit_simulation(p, dt_factor=a.factor, theta=a.theta,
+                                  max_sweeps=a.max_sweeps, tol=a.tol)
     setup = time.perf_counter() - t0
     res = sim.run(threads=1)
     s = res.summary
     out = dict(scheme=a.scheme, L=a.L, W=a.W, dx=a.dx, factor=a.factor, theta=a.theta,
+               max_sweeps=a.max_sweeps, tol=a.tol,
                ndof=s["n_dofs"], dt=sim.dt, setup_s=setup, steps=s["steps"], wall_s=s["wall_s"],
                relax_wall_s=s["relax_wall_s"], step_us=s["step_us"], mu_m_first=s["mu_m_first"],
                U_at_mu_m=s["U_at_mu_m"][:1], status=s["status"])
@@ -52,24 +55,29 @@ def run(a):
 def step(a):
     p = _params(a)
     ex = skfric.Simulation(p).loop
-    im = implicit_simulation(p, dt_factor=a.factor, theta=a.theta).loop
+    im = implicit_simulation(p, dt_factor=a.factor, theta=a.theta, max_sweeps=a.max_sweeps,
+                             tol=a.tol).loop
     for lp in (ex, im):  # warm up (compilation) and leave the initial transient
         lp._advance(20, 0.0, False)
     n_ex, n_im = 400, 10
-    t_ex, t_im = [], []
+    wall = {"ex": [], "im": []}
+    cpu = {"ex": [], "im": []}  # process CPU time: robust to a loaded machine (1 thread)
     for _ in range(a.repeats):
-        t0 = time.perf_counter()
-        ex._advance(n_ex, 0.0, False)
-        t_ex.append((time.perf_counter() - t0) / n_ex)
-        t0 = time.perf_counter()
-        im._advance(n_im, 0.0, False)
-        t_im.append((time.perf_counter() - t0) / n_im)
-    us_ex, us_im = 1e6 * np.median(t_ex), 1e6 * np.median(t_im)
+        for key, lp, n in (("ex", ex, n_ex), ("im", im, n_im)):
+            c0, t0 = time.process_time(), time.perf_counter()
+            lp._advance(n, 0.0, False)
+            wall[key].append(1e6 * (time.perf_counter() - t0) / n)
+            cpu[key].append(1e6 * (time.process_time() - c0) / n)
+    w_ex, w_im = np.median(wall["ex"]), np.median(wall["im"])
+    c_ex, c_im = np.median(cpu["ex"]), np.median(cpu["im"])
     ratio_dt = im.dt / ex.dt
-    print(json.dumps(dict(L=a.L, W=a.W, dx=a.dx, ndof=ex.u.size, dt_explicit=ex.dt,
-                          dt_implicit=im.dt, us_step_explicit=us_ex, us_step_implicit=us_im,
-                          cost_ratio=us_im / us_ex, dt_ratio=ratio_dt,
-                          speedup_per_time=ratio_dt * us_ex / us_im,
+    print(json.dumps(dict(L=a.L, W=a.W, dx=a.dx, ndof=ex.u.size, factor=a.factor,
+                          theta=a.theta, dt_explicit=ex.dt, dt_implicit=im.dt,
+                          dt_ratio=ratio_dt,
+                          cpu_us_step_explicit=c_ex, cpu_us_step_implicit=c_im,
+                          cpu_cost_ratio=c_im / c_ex, cpu_speedup_per_time=ratio_dt * c_ex / c_im,
+                          wall_us_step_explicit=w_ex, wall_us_step_implicit=w_im,
+                          wall_speedup_per_time=ratio_dt * w_ex / w_im,
                           pgs_sweeps_median=float(np.median(im.sweeps)))), flush=True)
 
 
@@ -83,6 +91,8 @@ if __name__ == "__main__":
     ap.add_argument("--W", type=float, default=2.0)
     ap.add_argument("--dx", type=float, default=0.1)
     ap.add_argument("--u_end", type=float, default=0.05)
+    ap.add_argument("--max_sweeps", type=int, default=50, help="Gauss-Seidel sweep cap")
+    ap.add_argument("--tol", type=float, default=1e-6, help="Gauss-Seidel relative tolerance")
     ap.add_argument("--repeats", type=int, default=7)
     a = ap.parse_args()
     run(a) if a.what == "run" else step(a)
