@@ -262,7 +262,8 @@ def main(args) -> int:
           "measured mu_M and A_c/A_0: runs.csv)")
     for tag, t in manifest["snapshot_suggestions"].items():
         us = " ".join(f"{u:.6g}" for u in t.values())
-        print(f"{tag}: no snapshots; for its maps rerun with --snapshot-u {us}")
+        print(f"{tag}: no snapshot within a record of U_1..U_4 (the maps use the nearest); "
+              f"for exact maps rerun with --snapshot-u {us}")
     return 0
 
 

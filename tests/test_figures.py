@@ -53,7 +53,8 @@ def test_skfric_figures_writes_every_promised_file(stored, tmp_path, capsys):
         assert (out / name).stat().st_size > 5000, name
     # the bare run gets the --snapshot-u values that would give its maps
     text = capsys.readouterr().out
-    assert "nested__bare: no snapshots; for its maps rerun with --snapshot-u" in text
+    assert "nested__bare: no snapshot within a record of U_1..U_4" in text
+    assert "for exact maps rerun with --snapshot-u" in text
     sugg = manifest["snapshot_suggestions"]
     assert set(sugg) == {"nested__bare"}
     t = events.snapshot_targets(events.analyse(r))
