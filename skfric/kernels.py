@@ -67,6 +67,12 @@ CSR_SIGNATURE = types.int64(*_STEP_ARGS, _u4, _u4, _f8_blocks, _f8_blocks, *_STA
 STENCIL_SIGNATURE = types.int64(*_STEP_ARGS, _f8_3d, _f8_3d, _i8, _b1_2d, _i8, _i8, _i8,
                                 *_STATE_ARGS)
 
+#: ``constrain_and_update``: dt, t and the state arguments without ``ku``. Declared, so that
+#: a call from Python (as the implicit prototype makes) converts the law's kernel to the
+#: first-class function type instead of compiling a second specialisation per law.
+CONSTRAIN_SIGNATURE = types.boolean(types.float64, types.float64, *_STATE_ARGS[:4],
+                                    *_STATE_ARGS[5:])
+
 
 @numba.njit(cache=True, inline="always")
 def _accumulate(kb, cb, u, v, j, k0, k1, k2, c0, c1, c2):
@@ -140,7 +146,7 @@ def stencil_forces(k_blocks, c_blocks, offsets, neighbours, node_type, boundary_
         _store(node, k0, k1, k2, c0, c1, c2, minv, f_ext, v, dt, ku, cv, v_new)
 
 
-@numba.njit(cache=True)
+@numba.njit(CONSTRAIN_SIGNATURE, cache=True)
 def constrain_and_update(dt, t, minv, f_ext, u, v, cv, v_new, bottom_nodes, slip, law_params,
                          law_state, normal, traction, speed, rod_dofs, rod_u0, v_rod, rod_on,
                          rod_force, energy):
