@@ -42,9 +42,8 @@ from .results import _write_atomic
 #: ``preset`` (its name), ``law`` (a :func:`laws.from_spec` string), ``dt`` and
 #: ``record_du`` (:class:`skfric.params.Numerics`) and ``snapshot_du`` (snapshots every
 #: ``snapshot_du`` of ``U`` up to ``u_end``).
-SETTINGS = {"preset": str, "L": float, "W": float, "H": float, "dx": float, "p_ext": float,
-            "v_rod": float, "u_end": float, "stop_after_events": int, "law": str,
-            "dt": float, "record_du": float, "snapshot_du": float}
+SETTINGS = ("preset", "L", "W", "H", "dx", "p_ext", "v_rod", "u_end", "stop_after_events",
+            "law", "dt", "record_du", "snapshot_du")
 
 #: Columns of ``sweep.csv`` after the case's settings.
 RESULT_COLUMNS = ("status", "mu_m_first", "mu_m_stationary", "A_c_first", "A_c_stationary",

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import shutil
 from pathlib import Path
 
 
@@ -44,7 +43,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--checkpoint-every-s", type=float, default=60.0,
                    help="checkpoint period of each case in seconds (default 60)")
     p.add_argument("--retry-failed", action="store_true",
-                   help="run the cases recorded as failed again")
+                   help="run the cases recorded as failed again (from their last "
+                        "checkpoint, if they have one)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     return p
 
@@ -71,10 +71,10 @@ def cases_from_args(args):
 def main(args) -> int:
     from .sweep import run_sweep, table_row
     cases = cases_from_args(args)
-    if args.retry_failed:
+    if args.retry_failed:  # the case resumes from its checkpoint if it has one
         for case in cases:
             if table_row(case, args.out)["status"] == "failed":
-                shutil.rmtree(args.out / "cases" / case.name)
+                (args.out / "cases" / case.name / "failed.json").unlink()
     rows = run_sweep(cases, args.out, scheduler=args.scheduler, workers=args.workers,
                      threads_per_case=args.threads_per_case, retries=args.retries,
                      checkpoint_every_s=args.checkpoint_every_s, progress=not args.quiet)
@@ -83,6 +83,10 @@ def main(args) -> int:
           f"{status.count('failed')} failed of {len(rows)}; table {args.out / 'sweep.csv'}")
     for r in rows:
         mu = r["mu_m_first"]
-        text = f"mu_M(first) = {mu:.4f}" if mu is not None else (r["error"] or r["status"])
+        if mu is not None:
+            text = f"mu_M(first) = {mu:.4f}, A_c/A_0 = {r['A_c_first']:.3f}"
+        else:
+            text = r["error"] or ("no slip event by U_end" if r["status"] == "completed"
+                                  else "not finished")
         print(f"  {r['case']}: {r['status']}, {text}")
     return 0 if status.count("failed") == 0 else 1
