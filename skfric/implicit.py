@@ -88,6 +88,13 @@ class _BandedCholesky:
 
 
 @numba.njit(cache=True)
+def _add_impulse(G, i, dp, v_out):
+    """``v_out += G[i] dp``: the interface velocities after impulse ``dp`` on DOF ``i``."""
+    for j in range(v_out.size):
+        v_out[j] += G[i, j] * dp
+
+
+@numba.njit(cache=True)
 def interface_pgs(dt, rod_on, n_bottom, n_rod, u_b, free_b, G, g_diag, slip, law_params,
                   law_state, state0, rod_target, p, v_out, speed, max_sweeps, tol):
     """Projected Gauss-Seidel for the rod, contact and friction impulses on the interface.
@@ -162,8 +169,7 @@ def interface_pgs(dt, rod_on, n_bottom, n_rod, u_b, free_b, G, g_diag, slip, law
             p_new = (target - w) / g_diag[i] if rod_on else 0.0
             dp = p_new - p[i]
             if dp != 0.0:
-                for j in range(n):
-                    v_out[j] += G[i, j] * dp
+                _add_impulse(G, i, dp, v_out)
                 p[i] = p_new
             change = max(change, abs(dp))
             scale = max(scale, abs(p_new))
@@ -176,8 +182,7 @@ def interface_pgs(dt, rod_on, n_bottom, n_rod, u_b, free_b, G, g_diag, slip, law
                 pz = 0.0
             dp = pz - p[iz]
             if dp != 0.0:
-                for j in range(n):
-                    v_out[j] += G[iz, j] * dp
+                _add_impulse(G, iz, dp, v_out)
                 p[iz] = pz
             change = max(change, abs(dp))
             scale = max(scale, abs(pz))
