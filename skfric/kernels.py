@@ -146,6 +146,30 @@ def stencil_forces(k_blocks, c_blocks, offsets, neighbours, node_type, boundary_
         _store(node, k0, k1, k2, c0, c1, c2, minv, f_ext, v, dt, ku, cv, v_new)
 
 
+#: Fixed number of chunks of the position update: its partial sums of the works are added in
+#: chunk order, so the works do not depend on the thread count.
+N_CHUNKS = 64
+
+
+@numba.njit(parallel=True, cache=True)
+def update_positions(dt, f_ext, cv, v_new, v, u, partial):
+    """``v = v_new``, ``u += dt v_new``, and per chunk of DOFs the sums of
+    ``vbar f_ext`` and ``vbar cv`` (``vbar`` the mid-step velocity) into ``partial (2, N)``."""
+    n = u.size
+    n_chunks = partial.shape[1]
+    for c in numba.prange(n_chunks):
+        w_pressure = 0.0
+        d_viscous = 0.0
+        for i in range(c * n // n_chunks, (c + 1) * n // n_chunks):
+            vbar = 0.5 * (v_new[i] + v[i])
+            w_pressure += vbar * f_ext[i]
+            d_viscous += vbar * cv[i]
+            v[i] = v_new[i]
+            u[i] += dt * v_new[i]
+        partial[0, c] = w_pressure
+        partial[1, c] = d_viscous
+
+
 @numba.njit(CONSTRAIN_SIGNATURE, cache=True)
 def constrain_and_update(dt, t, minv, f_ext, u, v, cv, v_new, bottom_nodes, slip, law_params,
                          law_state, normal, traction, speed, rod_dofs, rod_u0, v_rod, rod_on,
@@ -191,15 +215,14 @@ def constrain_and_update(dt, t, minv, f_ext, u, v, cv, v_new, bottom_nodes, slip
         speed[b] = s
         energy[W_FRICTION] += 0.5 * dt * ((vx + v[d]) * tx + (vy + v[d + 1]) * ty)
         energy[W_CONTACT] += 0.5 * dt * (vz + v[d + 2]) * n_force
-    # Work of pressure and viscosity, and the position update.
+    # Work of pressure and viscosity, and the position update (all DOFs, in parallel).
+    partial = np.empty((2, N_CHUNKS))
+    update_positions(dt, f_ext, cv, v_new, v, u, partial)
     w_pressure = 0.0
     d_viscous = 0.0
-    for i in range(u.size):
-        vbar = 0.5 * (v_new[i] + v[i])
-        w_pressure += vbar * f_ext[i]
-        d_viscous += vbar * cv[i]
-        v[i] = v_new[i]
-        u[i] += dt * v_new[i]
+    for c in range(N_CHUNKS):
+        w_pressure += partial[0, c]
+        d_viscous += partial[1, c]
     energy[W_PRESSURE] += dt * w_pressure
     energy[D_VISCOUS] += dt * d_viscous
     return np.isfinite(d_viscous)
