@@ -164,9 +164,8 @@ def interface_pgs(dt, rod_on, n_bottom, n_rod, u_b, free_b, G, g_diag, slip, law
         scale = 1e-300
         for r in range(n_rod):
             i = nb3 + r
-            target = rod_target[r] if rod_on else v_out[i] - g_diag[i] * p[i]
             w = v_out[i] - g_diag[i] * p[i]
-            p_new = (target - w) / g_diag[i] if rod_on else 0.0
+            p_new = (rod_target[r] - w) / g_diag[i] if rod_on else 0.0
             dp = p_new - p[i]
             if dp != 0.0:
                 _add_impulse(G, i, dp, v_out)

@@ -50,6 +50,9 @@ RESULT_COLUMNS = ("status", "mu_m_first", "mu_m_stationary", "A_c_first", "A_c_s
                   "n_events", "n_bulk", "U_end", "steps", "wall_s", "resumed", "error",
                   "folder")
 
+#: Statuses of a case that a sweep does not run again.
+FINISHED = ("completed", "failed")
+
 _SHORT = {"p_ext": "P", "stop_after_events": "events", "snapshot_du": "snap"}
 
 
@@ -162,8 +165,9 @@ def run_case(case: Case, root, threads: int = 1, checkpoint_every_s: float = 60.
     from .simulation import Simulation
 
     folder = Path(root) / "cases" / case.name
-    if _finished(folder):
-        return table_row(case, Path(root))
+    row = table_row(case, Path(root))
+    if row["status"] in FINISHED:
+        return row
     folder.mkdir(parents=True, exist_ok=True)
     _write_atomic(folder / "case.json", lambda p: p.write_text(json.dumps(
         dataclasses.asdict(case), indent=2) + "\n"))
@@ -184,15 +188,6 @@ def run_case(case: Case, root, threads: int = 1, checkpoint_every_s: float = 60.
                       lambda p: p.write_text(json.dumps(failure, indent=2) + "\n"))
     (folder / "progress.json").unlink(missing_ok=True)
     return table_row(case, Path(root))
-
-
-def _finished(folder: Path) -> bool:
-    if (folder / "failed.json").exists():
-        return True
-    try:
-        return json.loads((folder / "summary.json").read_text())["status"] == "completed"
-    except (OSError, ValueError, KeyError):
-        return False
 
 
 # --------------------------------------------------------------------------- the table
@@ -306,7 +301,7 @@ def run_sweep(cases: Sequence[Case], root, *, scheduler: str | None = None,
         {"cases": [dataclasses.asdict(c) for c in cases]}, indent=2) + "\n"))
     rows = collect(root, cases)
     write_table(root, rows)
-    todo = [c for c, r in zip(cases, rows) if r["status"] not in ("completed", "failed")]
+    todo = [c for c, r in zip(cases, rows) if r["status"] not in FINISHED]
     if not todo:
         if progress:
             print(f"sweep {root}: all {len(cases)} cases are finished; nothing to run")
