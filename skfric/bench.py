@@ -85,10 +85,11 @@ def _case(dx: float, threads: tuple[int, ...], repeats: int, bandwidth: float) -
 
     work = [np.zeros(ndof) for _ in range(3)]
     shape = np.array(stencil.shape, dtype=np.int64)
+    comps = np.zeros((4, 3, block.n_nodes))
 
     def forces_only():
         stencil_forces(stencil.k_blocks, stencil.c_blocks, stencil.offsets, stencil.neighbours,
-                       stencil.node_type, stencil.boundary_nodes, shape, minv, f_ext,
+                       shape, comps, minv, f_ext,
                        loops["stencil"].u, loops["stencil"].v, dt, *work)
 
     steps_per_call = 10

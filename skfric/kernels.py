@@ -64,7 +64,7 @@ _STEP_ARGS = (types.int64, types.float64, types.float64)  # n_steps, dt, t0
 CSR_SIGNATURE = types.int64(*_STEP_ARGS, _u4, _u4, _f8_blocks, _f8_blocks, *_STATE_ARGS)
 
 #: ``advance_stencil``: structured-grid operator (see :mod:`skfric.stencil`).
-STENCIL_SIGNATURE = types.int64(*_STEP_ARGS, _f8_3d, _f8_3d, _i8, _b1_2d, _i8, _i8, _i8,
+STENCIL_SIGNATURE = types.int64(*_STEP_ARGS, _f8_3d, _f8_3d, _i8, _b1_2d, _i8, _f8_3d,
                                 *_STATE_ARGS)
 
 #: ``constrain_and_update``: dt, t and the state arguments without ``ku``. Declared, so that
@@ -113,42 +113,110 @@ def csr_forces(indptr, indices, kblocks, cblocks, minv, f_ext, u, v, dt, ku, cv,
         _store(node, k0, k1, k2, c0, c1, c2, minv, f_ext, v, dt, ku, cv, v_new)
 
 
+#: Fixed number of chunks of the all-DOF loops: the position update adds its partial sums of
+#: the works in chunk order, so the works do not depend on the thread count.
+N_CHUNKS = 64
+
+
+#: Parts each z-plane is split into (along x) for the threads of :func:`stencil_forces`.
+PLANE_PARTS = 2
+
+
 @numba.njit(cache=True, parallel=True)
-def stencil_forces(k_blocks, c_blocks, offsets, neighbours, node_type, boundary_nodes, shape,
-                   minv, f_ext, u, v, dt, ku, cv, v_new):
+def to_components(u, v, comps):
+    """``comps[0, a, n] = u[3 n + a]`` and ``comps[1, a, n] = v[3 n + a]``: node-major to
+    component-major, so that runs of consecutive nodes are contiguous for SIMD loops."""
+    n_nodes = comps.shape[2]
+    for c in numba.prange(N_CHUNKS):
+        for n in range(c * n_nodes // N_CHUNKS, (c + 1) * n_nodes // N_CHUNKS):
+            for a in range(3):
+                comps[0, a, n] = u[3 * n + a]
+                comps[1, a, n] = v[3 * n + a]
+
+
+@numba.njit(cache=True, inline="always", fastmath={"contract"})
+def _add_block_run(out, x, block, n0, n1, offset):
+    """``out[:, n] += block @ x[:, n + offset]`` for the nodes ``n0 <= n < n1``.
+
+    ``out``, ``x``: ``(3, n_nodes)``. Unsigned indices spare numba's negative-index check,
+    which would keep LLVM from vectorising the loop.
+    """
+    o0, o1, o2 = out[0], out[1], out[2]
+    x0, x1, x2 = x[0], x[1], x[2]
+    for n in range(n0, n1):
+        i = numba.uint64(n)
+        j = numba.uint64(n + offset)
+        y0, y1, y2 = x0[j], x1[j], x2[j]
+        o0[i] += block[0] * y0 + block[1] * y1 + block[2] * y2
+        o1[i] += block[3] * y0 + block[4] * y1 + block[5] * y2
+        o2[i] += block[6] * y0 + block[7] * y1 + block[8] * y2
+
+
+@numba.njit(cache=True, inline="always")
+def _run_forces(k_blocks, c_blocks, offsets, neighbours, t, comps, n0, n1):
+    """Add K u and C v to ``comps[2]``, ``comps[3]`` for a run ``n0 <= n < n1`` of nodes of
+    one type ``t``."""
+    for o in range(27):
+        if neighbours[t, o]:
+            _add_block_run(comps[2], comps[0], k_blocks[t, o], n0, n1, offsets[o])
+            _add_block_run(comps[3], comps[1], c_blocks[t, o], n0, n1, offsets[o])
+
+
+@numba.njit(cache=True, parallel=True)
+def stencil_forces(k_blocks, c_blocks, offsets, neighbours, shape, comps, minv, f_ext, u, v, dt,
+                   ku, cv, v_new):
     """Same results as :func:`csr_forces` from the per-type stencils of :mod:`skfric.stencil`.
 
-    ``k_blocks``, ``c_blocks``: ``(27 types, 27 offsets, 9)``. Pass 1 runs over each
-    interior z-plane as one contiguous range of nodes with the interior stencil (no branches,
-    no index arrays); the few boundary nodes inside those ranges get wrong values there,
-    which pass 2 overwrites with their own type's stencil.
+    ``k_blocks``, ``c_blocks``: ``(27 types, 27 offsets, 9)``; ``comps``: ``(4, 3, n_nodes)``
+    scratch for u, v, K u, C v in component-major order. Every z-plane is split along x into
+    :data:`PLANE_PARTS` parts, one work item each. In a part, the nodes inside along x (and
+    the y-faces between them) form one contiguous run that gets the stencil of the type
+    "inside along x and y" as SIMD loops; the x-face lines get theirs the same way; then
+    the y-face nodes, which got wrong values in the first run, are recomputed one by one.
     """
     nx, ny, nz = shape[0], shape[1], shape[2]
-    kin = k_blocks[13]
-    cin = c_blocks[13]
-    for iz in numba.prange(1, nz - 1):
-        for node in range((iz * nx + 1) * ny + 1, (iz * nx + nx - 1) * ny - 1):
-            k0 = k1 = k2 = c0 = c1 = c2 = 0.0
-            for o in range(27):
-                k0, k1, k2, c0, c1, c2 = _accumulate(kin[o], cin[o], u, v,
-                                                     3 * (node + offsets[o]),
-                                                     k0, k1, k2, c0, c1, c2)
-            _store(node, k0, k1, k2, c0, c1, c2, minv, f_ext, v, dt, ku, cv, v_new)
-    for q in numba.prange(boundary_nodes.size):
-        node = boundary_nodes[q]
-        t = node_type[node]
-        k0 = k1 = k2 = c0 = c1 = c2 = 0.0
-        for o in range(27):
-            if neighbours[t, o]:
-                k0, k1, k2, c0, c1, c2 = _accumulate(k_blocks[t, o], c_blocks[t, o], u, v,
-                                                     3 * (node + offsets[o]),
-                                                     k0, k1, k2, c0, c1, c2)
-        _store(node, k0, k1, k2, c0, c1, c2, minv, f_ext, v, dt, ku, cv, v_new)
-
-
-#: Fixed number of chunks of the position update: its partial sums of the works are added in
-#: chunk order, so the works do not depend on the thread count.
-N_CHUNKS = 64
+    to_components(u, v, comps)
+    for item in numba.prange(nz * PLANE_PARTS):
+        iz = item // PLANE_PARTS
+        part = item % PLANE_PARTS
+        tz = 0 if iz == 0 else (2 if iz == nz - 1 else 1)
+        xa = part * nx // PLANE_PARTS
+        xb = (part + 1) * nx // PLANE_PARTS
+        first = (iz * nx + xa) * ny
+        last = (iz * nx + xb) * ny
+        for a in range(3):
+            for n in range(first, last):
+                comps[2, a, n] = 0.0
+                comps[3, a, n] = 0.0
+        ia, ib = max(xa, 1), min(xb, nx - 1)
+        if ia < ib:  # lines inside along x: one run, y-faces included (redone below)
+            _run_forces(k_blocks, c_blocks, offsets, neighbours, tz * 9 + 4,
+                        comps, (iz * nx + ia) * ny + 1, (iz * nx + ib) * ny - 1)
+        for ix, tx in ((0, 0), (nx - 1, 2)):  # the x-face lines
+            if xa <= ix < xb:
+                _run_forces(k_blocks, c_blocks, offsets, neighbours, tz * 9 + tx * 3 + 1,
+                            comps, (iz * nx + ix) * ny + 1, (iz * nx + ix + 1) * ny - 1)
+        for ix in range(xa, xb):  # the y-face nodes, one by one
+            tx = 0 if ix == 0 else (2 if ix == nx - 1 else 1)
+            for iy, ty in ((0, 0), (ny - 1, 2)):
+                node = (iz * nx + ix) * ny + iy
+                t = tz * 9 + tx * 3 + ty
+                k0 = k1 = k2 = c0 = c1 = c2 = 0.0
+                for o in range(27):
+                    if neighbours[t, o]:
+                        k0, k1, k2, c0, c1, c2 = _accumulate(
+                            k_blocks[t, o], c_blocks[t, o], u, v, 3 * (node + offsets[o]),
+                            k0, k1, k2, c0, c1, c2)
+                comps[2, 0, node], comps[2, 1, node], comps[2, 2, node] = k0, k1, k2
+                comps[3, 0, node], comps[3, 1, node], comps[3, 2, node] = c0, c1, c2
+        for n in range(first, last):
+            for a in range(3):
+                i = 3 * n + a
+                k = comps[2, a, n]
+                c = comps[3, a, n]
+                ku[i] = k
+                cv[i] = c
+                v_new[i] = v[i] + dt * minv[i] * (f_ext[i] - k - c)
 
 
 @numba.njit(parallel=True, cache=True)
@@ -247,14 +315,14 @@ def advance_csr(n_steps, dt, t0, indptr, indices, kblocks, cblocks, minv, f_ext,
 
 
 @numba.njit(STENCIL_SIGNATURE, cache=True)
-def advance_stencil(n_steps, dt, t0, k_blocks, c_blocks, offsets, neighbours, node_type,
-                    boundary_nodes, shape, minv, f_ext, u, v, ku, cv, v_new, bottom_nodes,
-                    slip, law_params, law_state, normal, traction, speed, rod_dofs, rod_u0,
-                    v_rod, rod_on, rod_force, energy):
+def advance_stencil(n_steps, dt, t0, k_blocks, c_blocks, offsets, neighbours, shape, comps,
+                    minv, f_ext, u, v, ku, cv, v_new, bottom_nodes, slip, law_params,
+                    law_state, normal, traction, speed, rod_dofs, rod_u0, v_rod, rod_on,
+                    rod_force, energy):
     """Advance ``n_steps`` steps in place with the stencil operator; return the steps done."""
     for step in range(n_steps):
-        stencil_forces(k_blocks, c_blocks, offsets, neighbours, node_type, boundary_nodes,
-                       shape, minv, f_ext, u, v, dt, ku, cv, v_new)
+        stencil_forces(k_blocks, c_blocks, offsets, neighbours, shape, comps, minv, f_ext, u,
+                       v, dt, ku, cv, v_new)
         if not constrain_and_update(dt, t0 + step * dt, minv, f_ext, u, v, cv, v_new,
                                     bottom_nodes, slip, law_params, law_state, normal,
                                     traction, speed, rod_dofs, rod_u0, v_rod, rod_on,

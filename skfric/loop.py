@@ -110,8 +110,9 @@ class ContactLoop:
             self._operator = _block_csr(matrices)
         else:
             st = stencil
+            comps = np.zeros((4, 3, matrices.K.shape[0] // 3))  # see kernels.stencil_forces
             self._operator = (st.k_blocks, st.c_blocks, st.offsets, st.neighbours,
-                              st.node_type, st.boundary_nodes, np.array(st.shape, np.int64))
+                              np.array(st.shape, np.int64), comps)
         ndof = matrices.K.shape[0]
         self.minv = 1.0 / matrices.mass
         self.f_ext = np.ascontiguousarray(f_ext, dtype=float)

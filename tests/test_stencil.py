@@ -30,8 +30,9 @@ def test_stencil_forces_equal_csr_forces(cells, rng):
     out_csr = [np.zeros(n) for _ in range(3)]
     out_st = [np.zeros(n) for _ in range(3)]
     csr_forces(*_block_csr(mats), minv, f_ext, u, v, dt, *out_csr)
-    stencil_forces(st.k_blocks, st.c_blocks, st.offsets, st.neighbours, st.node_type,
-                   st.boundary_nodes, np.array(st.shape), minv, f_ext, u, v, dt, *out_st)
+    comps = np.zeros((4, 3, block.n_nodes))
+    stencil_forces(st.k_blocks, st.c_blocks, st.offsets, st.neighbours, np.array(st.shape),
+                   comps, minv, f_ext, u, v, dt, *out_st)
     np.testing.assert_allclose(out_csr[0], mats.K @ u, rtol=0, atol=1e-12 * abs(mats.K).max())
     for a, b in zip(out_csr, out_st):
         scale = np.abs(a).max()
