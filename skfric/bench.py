@@ -88,8 +88,8 @@ def _case(dx: float, threads: tuple[int, ...], repeats: int, bandwidth: float) -
     comps = np.zeros((4, 3, block.n_nodes))
 
     def forces_only():
-        stencil_forces(stencil.k_blocks, stencil.c_blocks, stencil.offsets, stencil.neighbours,
-                       shape, comps, minv, f_ext,
+        stencil_forces(stencil.k_blocks, stencil.c_blocks, stencil.offsets, stencil.coupled,
+                       shape, stencil.order, comps, minv, f_ext,
                        loops["stencil"].u, loops["stencil"].v, dt, *work)
 
     steps_per_call = 10

@@ -64,7 +64,7 @@ _STEP_ARGS = (types.int64, types.float64, types.float64)  # n_steps, dt, t0
 CSR_SIGNATURE = types.int64(*_STEP_ARGS, _u4, _u4, _f8_blocks, _f8_blocks, *_STATE_ARGS)
 
 #: ``advance_stencil``: structured-grid operator (see :mod:`skfric.stencil`).
-STENCIL_SIGNATURE = types.int64(*_STEP_ARGS, _f8_3d, _f8_3d, _i8, _b1_2d, _i8, _f8_3d,
+STENCIL_SIGNATURE = types.int64(*_STEP_ARGS, _f8_3d, _f8_3d, _i8, _b1_2d, _i8, _i8, _f8_3d,
                                 *_STATE_ARGS)
 
 #: ``constrain_and_update``: dt, t and the state arguments without ``ku``. Declared, so that
@@ -123,15 +123,17 @@ PLANE_PARTS = 2
 
 
 @numba.njit(cache=True, parallel=True)
-def to_components(u, v, comps):
-    """``comps[0, a, n] = u[3 n + a]`` and ``comps[1, a, n] = v[3 n + a]``: node-major to
-    component-major, so that runs of consecutive nodes are contiguous for SIMD loops."""
+def to_components(u, v, order, comps):
+    """``comps[0, a, k] = u[3 order[k] + a]``, ``comps[1, a, k] = v[3 order[k] + a]``:
+    node-major to component-major in the stencil's node order, so that runs of consecutive
+    nodes are contiguous for SIMD loops."""
     n_nodes = comps.shape[2]
     for c in numba.prange(N_CHUNKS):
-        for n in range(c * n_nodes // N_CHUNKS, (c + 1) * n_nodes // N_CHUNKS):
+        for k in range(c * n_nodes // N_CHUNKS, (c + 1) * n_nodes // N_CHUNKS):
+            i = 3 * order[k]
             for a in range(3):
-                comps[0, a, n] = u[3 * n + a]
-                comps[1, a, n] = v[3 * n + a]
+                comps[0, a, k] = u[i + a]
+                comps[1, a, k] = v[i + a]
 
 
 @numba.njit(cache=True, inline="always", fastmath={"contract"})
@@ -153,70 +155,69 @@ def _add_block_run(out, x, block, n0, n1, offset):
 
 
 @numba.njit(cache=True, inline="always")
-def _run_forces(k_blocks, c_blocks, offsets, neighbours, t, comps, n0, n1):
+def _run_forces(k_blocks, c_blocks, offsets, coupled, t, comps, n0, n1):
     """Add K u and C v to ``comps[2]``, ``comps[3]`` for a run ``n0 <= n < n1`` of nodes of
     one type ``t``."""
     for o in range(27):
-        if neighbours[t, o]:
+        if coupled[t, o]:
             _add_block_run(comps[2], comps[0], k_blocks[t, o], n0, n1, offsets[o])
             _add_block_run(comps[3], comps[1], c_blocks[t, o], n0, n1, offsets[o])
 
 
 @numba.njit(cache=True, parallel=True)
-def stencil_forces(k_blocks, c_blocks, offsets, neighbours, shape, comps, minv, f_ext, u, v, dt,
-                   ku, cv, v_new):
+def stencil_forces(k_blocks, c_blocks, offsets, coupled, shape, order, comps, minv, f_ext, u,
+                   v, dt, ku, cv, v_new):
     """Same results as :func:`csr_forces` from the per-type stencils of :mod:`skfric.stencil`.
 
-    ``k_blocks``, ``c_blocks``: ``(27 types, 27 offsets, 9)``; ``comps``: ``(4, 3, n_nodes)``
-    scratch for u, v, K u, C v in component-major order. Every z-plane is split along x into
-    :data:`PLANE_PARTS` parts, one work item each. In a part, the nodes inside along x (and
-    the y-faces between them) form one contiguous run that gets the stencil of the type
-    "inside along x and y" as SIMD loops; the x-face lines get theirs the same way; then
-    the y-face nodes, which got wrong values in the first run, are recomputed one by one.
+    ``k_blocks``, ``c_blocks``: ``(27 types, 27 offsets, 9)``, ``shape`` ``(N_mid, N_fast,
+    Nz)`` and ``order`` in the stencil's node order; ``comps``: ``(4, 3, n_nodes)`` scratch
+    for u, v, K u, C v, component-major in that order. Every z-plane is split along the mid
+    axis into :data:`PLANE_PARTS` parts, one work item each. In a part, the nodes inside
+    along the mid axis (and the fast-axis faces between them) form one contiguous run that
+    gets the stencil of the type "inside along mid and fast" as SIMD loops; the mid-axis
+    face lines get theirs the same way; then the fast-axis face nodes, which got wrong
+    values in the first run, are recomputed one by one.
     """
-    nx, ny, nz = shape[0], shape[1], shape[2]
-    to_components(u, v, comps)
+    n_mid, n_fast, nz = shape[0], shape[1], shape[2]
+    to_components(u, v, order, comps)
     for item in numba.prange(nz * PLANE_PARTS):
         iz = item // PLANE_PARTS
         part = item % PLANE_PARTS
         tz = 0 if iz == 0 else (2 if iz == nz - 1 else 1)
-        xa = part * nx // PLANE_PARTS
-        xb = (part + 1) * nx // PLANE_PARTS
-        first = (iz * nx + xa) * ny
-        last = (iz * nx + xb) * ny
+        ma = part * n_mid // PLANE_PARTS
+        mb = (part + 1) * n_mid // PLANE_PARTS
+        first = (iz * n_mid + ma) * n_fast
+        last = (iz * n_mid + mb) * n_fast
         for a in range(3):
-            for n in range(first, last):
-                comps[2, a, n] = 0.0
-                comps[3, a, n] = 0.0
-        ia, ib = max(xa, 1), min(xb, nx - 1)
-        if ia < ib:  # lines inside along x: one run, y-faces included (redone below)
-            _run_forces(k_blocks, c_blocks, offsets, neighbours, tz * 9 + 4,
-                        comps, (iz * nx + ia) * ny + 1, (iz * nx + ib) * ny - 1)
-        for ix, tx in ((0, 0), (nx - 1, 2)):  # the x-face lines
-            if xa <= ix < xb:
-                _run_forces(k_blocks, c_blocks, offsets, neighbours, tz * 9 + tx * 3 + 1,
-                            comps, (iz * nx + ix) * ny + 1, (iz * nx + ix + 1) * ny - 1)
-        for ix in range(xa, xb):  # the y-face nodes, one by one
-            tx = 0 if ix == 0 else (2 if ix == nx - 1 else 1)
-            for iy, ty in ((0, 0), (ny - 1, 2)):
-                node = (iz * nx + ix) * ny + iy
-                t = tz * 9 + tx * 3 + ty
-                k0 = k1 = k2 = c0 = c1 = c2 = 0.0
-                for o in range(27):
-                    if neighbours[t, o]:
-                        k0, k1, k2, c0, c1, c2 = _accumulate(
-                            k_blocks[t, o], c_blocks[t, o], u, v, 3 * (node + offsets[o]),
-                            k0, k1, k2, c0, c1, c2)
-                comps[2, 0, node], comps[2, 1, node], comps[2, 2, node] = k0, k1, k2
-                comps[3, 0, node], comps[3, 1, node], comps[3, 2, node] = c0, c1, c2
-        for n in range(first, last):
+            for k in range(first, last):
+                comps[2, a, k] = 0.0
+                comps[3, a, k] = 0.0
+        ia, ib = max(ma, 1), min(mb, n_mid - 1)
+        if ia < ib:  # lines inside along mid: one run, fast-axis faces included (redone below)
+            _run_forces(k_blocks, c_blocks, offsets, coupled, tz * 9 + 4, comps,
+                        (iz * n_mid + ia) * n_fast + 1, (iz * n_mid + ib) * n_fast - 1)
+        for im, tm in ((0, 0), (n_mid - 1, 2)):  # the mid-axis face lines
+            if ma <= im < mb:
+                _run_forces(k_blocks, c_blocks, offsets, coupled, tz * 9 + tm * 3 + 1,
+                            comps, (iz * n_mid + im) * n_fast + 1,
+                            (iz * n_mid + im + 1) * n_fast - 1)
+        for im in range(ma, mb):  # the fast-axis face nodes, one by one
+            tm = 0 if im == 0 else (2 if im == n_mid - 1 else 1)
+            for i_fast, tf in ((0, 0), (n_fast - 1, 2)):
+                node = (iz * n_mid + im) * n_fast + i_fast
+                t = tz * 9 + tm * 3 + tf
+                for a in range(3):
+                    comps[2, a, node] = 0.0
+                    comps[3, a, node] = 0.0
+                _run_forces(k_blocks, c_blocks, offsets, coupled, t, comps, node, node + 1)
+        for k in range(first, last):
+            i = 3 * order[k]
             for a in range(3):
-                i = 3 * n + a
-                k = comps[2, a, n]
-                c = comps[3, a, n]
-                ku[i] = k
-                cv[i] = c
-                v_new[i] = v[i] + dt * minv[i] * (f_ext[i] - k - c)
+                kv = comps[2, a, k]
+                cvv = comps[3, a, k]
+                ku[i + a] = kv
+                cv[i + a] = cvv
+                v_new[i + a] = v[i + a] + dt * minv[i + a] * (f_ext[i + a] - kv - cvv)
 
 
 @numba.njit(parallel=True, cache=True)
@@ -315,14 +316,14 @@ def advance_csr(n_steps, dt, t0, indptr, indices, kblocks, cblocks, minv, f_ext,
 
 
 @numba.njit(STENCIL_SIGNATURE, cache=True)
-def advance_stencil(n_steps, dt, t0, k_blocks, c_blocks, offsets, neighbours, shape, comps,
-                    minv, f_ext, u, v, ku, cv, v_new, bottom_nodes, slip, law_params,
+def advance_stencil(n_steps, dt, t0, k_blocks, c_blocks, offsets, coupled, shape, order,
+                    comps, minv, f_ext, u, v, ku, cv, v_new, bottom_nodes, slip, law_params,
                     law_state, normal, traction, speed, rod_dofs, rod_u0, v_rod, rod_on,
                     rod_force, energy):
     """Advance ``n_steps`` steps in place with the stencil operator; return the steps done."""
     for step in range(n_steps):
-        stencil_forces(k_blocks, c_blocks, offsets, neighbours, shape, comps, minv, f_ext, u,
-                       v, dt, ku, cv, v_new)
+        stencil_forces(k_blocks, c_blocks, offsets, coupled, shape, order, comps, minv,
+                       f_ext, u, v, dt, ku, cv, v_new)
         if not constrain_and_update(dt, t0 + step * dt, minv, f_ext, u, v, cv, v_new,
                                     bottom_nodes, slip, law_params, law_state, normal,
                                     traction, speed, rod_dofs, rod_u0, v_rod, rod_on,

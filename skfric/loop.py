@@ -111,8 +111,8 @@ class ContactLoop:
         else:
             st = stencil
             comps = np.zeros((4, 3, matrices.K.shape[0] // 3))  # see kernels.stencil_forces
-            self._operator = (st.k_blocks, st.c_blocks, st.offsets, st.neighbours,
-                              np.array(st.shape, np.int64), comps)
+            self._operator = (st.k_blocks, st.c_blocks, st.offsets, st.coupled,
+                              np.array(st.shape, np.int64), st.order, comps)
         ndof = matrices.K.shape[0]
         self.minv = 1.0 / matrices.mass
         self.f_ext = np.ascontiguousarray(f_ext, dtype=float)

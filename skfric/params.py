@@ -178,10 +178,11 @@ class Numerics:
         Relaxation ends when the largest nodal speed is below ``relax_v_tol * v_rod``.
     relax_t_max : float
         Longest relaxation (time units); reaching it without rest is an error.
-    operator : {"csr", "stencil"}
-        How the step computes ``K u + C v``: the 3x3-block CSR product of the assembled
-        matrices (the default: the faster one as measured by ``skfric bench``) or the
-        structured-grid stencil (no stored matrix; same forces to round-off).
+    operator : {"stencil", "csr"}
+        How the step computes ``K u + C v``: the structured-grid stencil (the default: no
+        stored matrix, SIMD loops, the faster one as measured by ``skfric bench``) or the
+        3x3-block CSR product of the assembled matrices (any mesh; same forces to
+        round-off).
     """
 
     dt: float | None = None
@@ -189,7 +190,7 @@ class Numerics:
     record_du: float | None = None
     relax_v_tol: float = 0.1
     relax_t_max: float = 500.0
-    operator: str = "csr"
+    operator: str = "stencil"
 
     def __post_init__(self):
         if self.dt is not None:

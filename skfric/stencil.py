@@ -8,7 +8,9 @@ exist, i.e. on whether the node sits at the low end, inside or at the high end o
 the element physics. ``tests/test_stencil.py`` checks the forces against the CSR product.
 
 Node numbering is scikit-fem's for ``MeshTet.init_tensor``: node ``(ix, iy, iz)`` is
-``(iz * Nx + ix) * Ny + iy`` with ``N* = n* + 1`` nodes per axis.
+``(iz * Nx + ix) * Ny + iy`` with ``N* = n* + 1`` nodes per axis. The kernel works in its own
+order, z slowest and the longer of x and y fastest, so that its SIMD runs of consecutive
+nodes are as long as they can be: node ``(iz * N_mid + i_mid) * N_fast + i_fast``.
 """
 
 from __future__ import annotations
@@ -22,43 +24,38 @@ from .assembly import assemble
 from .mesh import BlockMesh, build_mesh
 from .params import Geometry, Loading, Material
 
-#: The node type of an interior node (inside along every axis).
-INTERIOR = 13
-
-
 @dataclasses.dataclass(frozen=True, eq=False)
 class Stencil:
-    """Per-type stencils of K and C on a box of ``Nx x Ny x Nz`` nodes.
+    """Per-type stencils of K and C on a box, in the kernel's axis order (z, mid, fast).
 
     Attributes
     ----------
     k_blocks, c_blocks : ndarray, shape (27, 27, 9)
-        ``[node type, neighbour offset]`` 3x3 blocks (row-major); zero where the neighbour
-        does not exist.
+        ``[node type, neighbour offset]`` 3x3 blocks (row-major, components x, y, z); zero
+        where the neighbour does not exist. The type is ``tz * 9 + t_mid * 3 + t_fast`` with
+        ``t* = 0`` (low end), 1 (inside), 2 (high end).
     offsets : ndarray, shape (27,), int64
-        Node-number offset of each neighbour, ``oz * Nx * Ny + ox * Ny + oy`` with
-        ``o* in (-1, 0, 1)``; index ``(oz + 1) * 9 + (ox + 1) * 3 + (oy + 1)``.
-    neighbours : ndarray, shape (27, 27), bool
-        Which neighbours a node type has.
-    node_type : ndarray, shape (nnode,), int64
-        ``tz * 9 + tx * 3 + ty`` with ``t* = 0`` (low end), 1 (inside), 2 (high end).
-    boundary_nodes : ndarray, shape (n_boundary,), int64
-        Nodes whose type is not :data:`INTERIOR`.
+        Kernel-order offset of each neighbour, ``oz * N_mid * N_fast + o_mid * N_fast +
+        o_fast`` with ``o* in (-1, 0, 1)``; index ``(oz + 1) * 9 + (o_mid + 1) * 3 +
+        (o_fast + 1)``.
+    coupled : ndarray, shape (27, 27), bool
+        Which neighbours a node type is coupled to: those that exist and share a
+        tetrahedron with it (a nonzero block; 15 of 27 inside the box).
     shape : tuple of int
-        ``(Nx, Ny, Nz)``.
+        ``(N_mid, N_fast, Nz)``: nodes per axis in the kernel's order.
+    order : ndarray, shape (nnode,), int64
+        The mesh node of each kernel-order node.
+    fast_axis : str
+        ``"x"`` or ``"y"``: the lattice axis that runs fastest in the kernel's order.
     """
 
     k_blocks: np.ndarray
     c_blocks: np.ndarray
     offsets: np.ndarray
-    neighbours: np.ndarray
-    node_type: np.ndarray
-    boundary_nodes: np.ndarray
+    coupled: np.ndarray
     shape: tuple[int, int, int]
-
-
-def _axis_type(index: np.ndarray, n_nodes: int) -> np.ndarray:
-    return np.where(index == 0, 0, np.where(index == n_nodes - 1, 2, 1))
+    order: np.ndarray
+    fast_axis: str
 
 
 def build_stencil(block: BlockMesh, material: Material) -> Stencil:
@@ -81,9 +78,8 @@ def build_stencil(block: BlockMesh, material: Material) -> Stencil:
     small = build_mesh(Geometry(L=2 * dx, W=2 * dx, H=2 * dx, dx=dx), Loading(rod_side=dx))
     mats = assemble(small, material)
     k_small, c_small = mats.K.toarray(), mats.C.toarray()
-    k_blocks = np.zeros((27, 27, 3, 3))
-    c_blocks = np.zeros((27, 27, 3, 3))
-    neighbours = np.zeros((27, 27), dtype=bool)
+    k_blocks = np.zeros((27, 27, 9))
+    c_blocks = np.zeros((27, 27, 9))
     lattice3 = range(3)
     for tz, tx, ty in itertools.product(lattice3, lattice3, lattice3):
         node_t = tz * 9 + tx * 3 + ty
@@ -94,16 +90,25 @@ def build_stencil(block: BlockMesh, material: Material) -> Stencil:
                 continue
             col = 3 * ((jz * 3 + jx) * 3 + jy)
             o = (oz + 1) * 9 + (ox + 1) * 3 + (oy + 1)
-            k_blocks[node_t, o] = k_small[row:row + 3, col:col + 3]
-            c_blocks[node_t, o] = c_small[row:row + 3, col:col + 3]
-            neighbours[node_t, o] = True
-    offsets = np.array([oz * Nx * Ny + ox * Ny + oy
-                        for oz, ox, oy in itertools.product((-1, 0, 1), repeat=3)],
+            k_blocks[node_t, o] = k_small[row:row + 3, col:col + 3].ravel()
+            c_blocks[node_t, o] = c_small[row:row + 3, col:col + 3].ravel()
+    fast_axis = "x" if Nx > Ny else "y"
+    n_mid, n_fast = (Ny, Nx) if fast_axis == "x" else (Nx, Ny)
+    iz, i_mid, i_fast = np.meshgrid(np.arange(Nz), np.arange(n_mid), np.arange(n_fast),
+                                    indexing="ij")
+    ix, iy = (i_fast, i_mid) if fast_axis == "x" else (i_mid, i_fast)
+    order = ((iz * Nx + ix) * Ny + iy).ravel().astype(np.int64)
+    blocks = [b.reshape(3, 3, 3, 3, 3, 3, 9) for b in (k_blocks, c_blocks)]  # tz tx ty oz ox oy
+    # nodes that share no tetrahedron have exact zero blocks: skipping them saves 12 of 27
+    mask = (np.any(k_blocks != 0.0, axis=2) | np.any(c_blocks != 0.0, axis=2)).reshape(
+        3, 3, 3, 3, 3, 3)
+    if fast_axis == "x":  # swap the x and y roles of the type and offset indices
+        blocks = [b.transpose(0, 2, 1, 3, 5, 4, 6) for b in blocks]
+        mask = mask.transpose(0, 2, 1, 3, 5, 4)
+    offsets = np.array([oz * n_mid * n_fast + om * n_fast + of
+                        for oz, om, of in itertools.product((-1, 0, 1), repeat=3)],
                        dtype=np.int64)
-    g = block.grid
-    node_type = (_axis_type(g[:, 2], Nz) * 9 + _axis_type(g[:, 0], Nx) * 3
-                 + _axis_type(g[:, 1], Ny)).astype(np.int64)
-    return Stencil(k_blocks=k_blocks.reshape(27, 27, 9), c_blocks=c_blocks.reshape(27, 27, 9), offsets=offsets,
-                   neighbours=neighbours, node_type=node_type,
-                   boundary_nodes=np.nonzero(node_type != INTERIOR)[0].astype(np.int64),
-                   shape=shape)
+    return Stencil(k_blocks=np.ascontiguousarray(blocks[0].reshape(27, 27, 9)),
+                   c_blocks=np.ascontiguousarray(blocks[1].reshape(27, 27, 9)),
+                   offsets=offsets, coupled=np.ascontiguousarray(mask.reshape(27, 27)),
+                   shape=(n_mid, n_fast, Nz), order=order, fast_axis=fast_axis)

@@ -9,7 +9,7 @@ from skfric.assembly import assemble
 from skfric.kernels import csr_forces, stencil_forces
 from skfric.loop import _block_csr
 from skfric.mesh import build_mesh
-from skfric.stencil import INTERIOR, build_stencil
+from skfric.stencil import build_stencil
 
 from conftest import small_params
 
@@ -31,20 +31,32 @@ def test_stencil_forces_equal_csr_forces(cells, rng):
     out_st = [np.zeros(n) for _ in range(3)]
     csr_forces(*_block_csr(mats), minv, f_ext, u, v, dt, *out_csr)
     comps = np.zeros((4, 3, block.n_nodes))
-    stencil_forces(st.k_blocks, st.c_blocks, st.offsets, st.neighbours, np.array(st.shape),
-                   comps, minv, f_ext, u, v, dt, *out_st)
+    stencil_forces(st.k_blocks, st.c_blocks, st.offsets, st.coupled, np.array(st.shape),
+                   st.order, comps, minv, f_ext, u, v, dt, *out_st)
     np.testing.assert_allclose(out_csr[0], mats.K @ u, rtol=0, atol=1e-12 * abs(mats.K).max())
     for a, b in zip(out_csr, out_st):
         scale = np.abs(a).max()
         assert np.abs(a - b).max() <= 1e-12 * scale
 
 
-def test_node_types_cover_the_box():
-    block = build_mesh(Geometry(W=1.0, L=0.75, H=0.5, dx=0.25), Loading(rod_side=0.25))
+@pytest.mark.parametrize("W, fast", [(1.0, "x"), (0.5, "y")])
+def test_kernel_order_runs_the_longer_axis_fastest(W, fast):
+    block = build_mesh(Geometry(W=W, L=0.75, H=0.5, dx=0.25), Loading(rod_side=0.25))
     st = build_stencil(block, Material())
-    nx, ny, nz = st.shape
-    assert (st.node_type == INTERIOR).sum() == (nx - 2) * (ny - 2) * (nz - 2)
-    assert st.neighbours[INTERIOR].all() and st.neighbours.sum(axis=1).min() == 8
+    assert st.fast_axis == fast
+    n_mid, n_fast, nz = st.shape
+    assert n_fast == max(n_mid, n_fast) and n_mid * n_fast * nz == block.n_nodes
+    np.testing.assert_array_equal(np.sort(st.order), np.arange(block.n_nodes))
+    along = {"x": 0, "y": 1}[fast]
+    # consecutive kernel-order nodes on a line are neighbours along the fast axis
+    steps = np.diff(block.grid[st.order].reshape(nz, n_mid, n_fast, 3), axis=2)
+    assert (steps[..., along] == 1).all() and (np.delete(steps, along, axis=-1) == 0).all()
+    # inside, a node shares a tetrahedron with 14 of its 26 lattice neighbours (the six
+    # cubes' tetrahedra all contain one body diagonal); at a face or edge with fewer
+    exists = np.array([[2 if t in (0, 2) else 3 for t in (tz, tm, tf)]
+                       for tz in range(3) for tm in range(3) for tf in range(3)]).prod(axis=1)
+    assert st.coupled[13].sum() == 15
+    assert (st.coupled.sum(axis=1) <= exists).all() and st.coupled[:, 13].all()
 
 
 def test_stencil_and_csr_runs_agree():
