@@ -8,6 +8,8 @@ and H/20 (and H/40 with ``large``), with 1 and 2 numba threads, it times
 * ``stencil``: skfric's full step with the structured-grid stencil;
 * ``stencil forces``: the stencil's ``K u, C v`` alone, so that the share of the friction,
   rod and update work in a step can be read off;
+* ``stencil, no contact``: the stencil step without the bottom nodes' contact and friction
+  (the block floats), so that their share can be read off;
 
 and reports medians over repeats: microseconds per step, nanoseconds per DOF-step, the
 speed-up over the baseline, and the fraction of the memory-bandwidth bound (bytes a step
@@ -68,11 +70,15 @@ def _case(dx: float, threads: tuple[int, ...], repeats: int, bandwidth: float) -
     f_ext = pressure_load(block, params.loading.p_ext)
     rod = block.dofs(block.rod_nodes, 1)
     ndof = block.n_dofs
-    loops = {name: ContactLoop(mats, f_ext, block.bottom_nodes, rod, params.law, dt,
+    loops = {name: ContactLoop(mats, f_ext, bottom, rod, params.law, dt,
                                params.loading.v_rod, stencil=st)
-             for name, st in (("csr", None), ("stencil", stencil))}
-    for loop in loops.values():  # a loaded, sticking interface, as in a run
-        loop.relax(v_tol=1.0, t_max=1.0)
+             for name, st, bottom in (("csr", None, block.bottom_nodes),
+                                      ("stencil", stencil, block.bottom_nodes),
+                                      ("stencil, no contact", stencil, block.bottom_nodes[:0]))}
+    for name in ("csr", "stencil"):  # a loaded, sticking interface, as in a run
+        loops[name].relax(v_tol=1.0, t_max=1.0)
+    floating = loops["stencil, no contact"]  # same state; it cannot relax without contact
+    floating.u[:], floating.v[:] = loops["stencil"].u, loops["stencil"].v
 
     K, C, minv = mats.K, mats.C, 1.0 / mats.mass
     u = loops["csr"].u.copy()
@@ -97,7 +103,8 @@ def _case(dx: float, threads: tuple[int, ...], repeats: int, bandwidth: float) -
     vector_bytes = 8 * ndof * 10  # u, v read; ku, cv, v_new written; minv, f_ext; update
     bytes_per_step = {"scipy": 2 * K.nnz * 12 + 8 * ndof * 12,
                       "csr": 2 * nnzb * 9 * 8 + nnzb * 4 + vector_bytes,
-                      "stencil": vector_bytes, "stencil forces": 8 * ndof * 7}
+                      "stencil": vector_bytes, "stencil forces": 8 * ndof * 7,
+                      "stencil, no contact": vector_bytes}
     rows = []
     base = None
     for n_threads in threads:
@@ -109,6 +116,9 @@ def _case(dx: float, threads: tuple[int, ...], repeats: int, bandwidth: float) -
             "stencil": _median_time(lambda: loops["stencil"].advance(steps_per_call), repeats)
             / steps_per_call,
             "stencil forces": _median_time(forces_only, repeats),
+            "stencil, no contact": _median_time(
+                lambda: loops["stencil, no contact"].advance(steps_per_call), repeats)
+            / steps_per_call,
         }
         if n_threads == 1:
             base = timings["scipy"]
@@ -134,11 +144,11 @@ def run_bench(large: bool = False, threads=(1, 2), repeats: int = 5) -> dict:
 def format_table(report: dict) -> str:
     """The benchmark as a plain-text table."""
     lines = [f"memory bandwidth (copy): {report['bandwidth_GBps']:.1f} GB/s",
-             f"{'dx':>6} {'DOFs':>7} {'thr':>3} {'kernel':>15} {'us/step':>9} {'ns/DOF':>7} "
+             f"{'dx':>6} {'DOFs':>7} {'thr':>3} {'kernel':>19} {'us/step':>9} {'ns/DOF':>7} "
              f"{'x scipy':>7} {'BW frac':>7}"]
     for case in report["cases"]:
         for r in case["rows"]:
-            lines.append(f"{r['dx']:>6g} {r['n_dofs']:>7d} {r['threads']:>3d} {r['kernel']:>15} "
+            lines.append(f"{r['dx']:>6g} {r['n_dofs']:>7d} {r['threads']:>3d} {r['kernel']:>19} "
                          f"{r['us_per_step']:>9.1f} {r['ns_per_dof_step']:>7.2f} "
                          f"{r['speedup_vs_scipy_1thread']:>7.2f} {r['bandwidth_fraction']:>7.2f}")
         lines.append(f"{'':>6} assembly at dx = {case['dx']:g}: {case['assembly_s']:.2f} s")

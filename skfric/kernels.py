@@ -137,31 +137,66 @@ def to_components(u, v, order, comps):
 
 
 @numba.njit(cache=True, inline="always", fastmath={"contract"})
-def _add_block_run(out, x, block, n0, n1, offset):
-    """``out[:, n] += block @ x[:, n + offset]`` for the nodes ``n0 <= n < n1``.
+def _block_run(out, x, block, n0, n1, offset, add):
+    """``out[:, n] (+)= block @ x[:, n + offset]`` for the nodes ``n0 <= n < n1``: added to
+    ``out`` if ``add``, else stored.
 
     ``out``, ``x``: ``(3, n_nodes)``. Unsigned indices spare numba's negative-index check,
     which would keep LLVM from vectorising the loop.
     """
     o0, o1, o2 = out[0], out[1], out[2]
     x0, x1, x2 = x[0], x[1], x[2]
-    for n in range(n0, n1):
-        i = numba.uint64(n)
-        j = numba.uint64(n + offset)
-        y0, y1, y2 = x0[j], x1[j], x2[j]
-        o0[i] += block[0] * y0 + block[1] * y1 + block[2] * y2
-        o1[i] += block[3] * y0 + block[4] * y1 + block[5] * y2
-        o2[i] += block[6] * y0 + block[7] * y1 + block[8] * y2
+    if add:
+        for n in range(n0, n1):
+            i = numba.uint64(n)
+            j = numba.uint64(n + offset)
+            y0, y1, y2 = x0[j], x1[j], x2[j]
+            o0[i] += block[0] * y0 + block[1] * y1 + block[2] * y2
+            o1[i] += block[3] * y0 + block[4] * y1 + block[5] * y2
+            o2[i] += block[6] * y0 + block[7] * y1 + block[8] * y2
+    else:
+        for n in range(n0, n1):
+            i = numba.uint64(n)
+            j = numba.uint64(n + offset)
+            y0, y1, y2 = x0[j], x1[j], x2[j]
+            o0[i] = block[0] * y0 + block[1] * y1 + block[2] * y2
+            o1[i] = block[3] * y0 + block[4] * y1 + block[5] * y2
+            o2[i] = block[6] * y0 + block[7] * y1 + block[8] * y2
 
 
 @numba.njit(cache=True, inline="always")
 def _run_forces(k_blocks, c_blocks, offsets, coupled, t, comps, n0, n1):
-    """Add K u and C v to ``comps[2]``, ``comps[3]`` for a run ``n0 <= n < n1`` of nodes of
+    """K u and C v into ``comps[2]``, ``comps[3]`` for a run ``n0 <= n < n1`` of nodes of
     one type ``t``."""
+    add = False
     for o in range(27):
         if coupled[t, o]:
-            _add_block_run(comps[2], comps[0], k_blocks[t, o], n0, n1, offsets[o])
-            _add_block_run(comps[3], comps[1], c_blocks[t, o], n0, n1, offsets[o])
+            _block_run(comps[2], comps[0], k_blocks[t, o], n0, n1, offsets[o], add)
+            _block_run(comps[3], comps[1], c_blocks[t, o], n0, n1, offsets[o], add)
+            add = True
+
+
+@numba.njit(cache=True, inline="always")
+def _node_forces(k_blocks, c_blocks, offsets, coupled, t, comps, node):
+    """K u and C v of one node of type ``t`` into ``comps[2]``, ``comps[3]`` (scalar)."""
+    k0 = k1 = k2 = c0 = c1 = c2 = 0.0
+    u0, u1, u2 = comps[0, 0], comps[0, 1], comps[0, 2]
+    v0, v1, v2 = comps[1, 0], comps[1, 1], comps[1, 2]
+    for o in range(27):
+        if coupled[t, o]:
+            j = numba.uint64(node + offsets[o])
+            kb = k_blocks[t, o]
+            cb = c_blocks[t, o]
+            y0, y1, y2 = u0[j], u1[j], u2[j]
+            w0, w1, w2 = v0[j], v1[j], v2[j]
+            k0 += kb[0] * y0 + kb[1] * y1 + kb[2] * y2
+            k1 += kb[3] * y0 + kb[4] * y1 + kb[5] * y2
+            k2 += kb[6] * y0 + kb[7] * y1 + kb[8] * y2
+            c0 += cb[0] * w0 + cb[1] * w1 + cb[2] * w2
+            c1 += cb[3] * w0 + cb[4] * w1 + cb[5] * w2
+            c2 += cb[6] * w0 + cb[7] * w1 + cb[8] * w2
+    comps[2, 0, node], comps[2, 1, node], comps[2, 2, node] = k0, k1, k2
+    comps[3, 0, node], comps[3, 1, node], comps[3, 2, node] = c0, c1, c2
 
 
 @numba.njit(cache=True, parallel=True)
@@ -176,7 +211,8 @@ def stencil_forces(k_blocks, c_blocks, offsets, coupled, shape, order, comps, mi
     along the mid axis (and the fast-axis faces between them) form one contiguous run that
     gets the stencil of the type "inside along mid and fast" as SIMD loops; the mid-axis
     face lines get theirs the same way; then the fast-axis face nodes, which got wrong
-    values in the first run, are recomputed one by one.
+    values in the first run, are recomputed one by one. Each step stores every node's
+    forces (no zeroing pass): its first coupled block is stored, the others added.
     """
     n_mid, n_fast, nz = shape[0], shape[1], shape[2]
     to_components(u, v, order, comps)
@@ -188,10 +224,6 @@ def stencil_forces(k_blocks, c_blocks, offsets, coupled, shape, order, comps, mi
         mb = (part + 1) * n_mid // PLANE_PARTS
         first = (iz * n_mid + ma) * n_fast
         last = (iz * n_mid + mb) * n_fast
-        for a in range(3):
-            for k in range(first, last):
-                comps[2, a, k] = 0.0
-                comps[3, a, k] = 0.0
         ia, ib = max(ma, 1), min(mb, n_mid - 1)
         if ia < ib:  # lines inside along mid: one run, fast-axis faces included (redone below)
             _run_forces(k_blocks, c_blocks, offsets, coupled, tz * 9 + 4, comps,
@@ -206,10 +238,7 @@ def stencil_forces(k_blocks, c_blocks, offsets, coupled, shape, order, comps, mi
             for i_fast, tf in ((0, 0), (n_fast - 1, 2)):
                 node = (iz * n_mid + im) * n_fast + i_fast
                 t = tz * 9 + tm * 3 + tf
-                for a in range(3):
-                    comps[2, a, node] = 0.0
-                    comps[3, a, node] = 0.0
-                _run_forces(k_blocks, c_blocks, offsets, coupled, t, comps, node, node + 1)
+                _node_forces(k_blocks, c_blocks, offsets, coupled, t, comps, node)
         for k in range(first, last):
             i = 3 * order[k]
             for a in range(3):
