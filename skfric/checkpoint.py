@@ -82,6 +82,8 @@ def save(folder, sim, stage: dict) -> Path:
     arrays = {f"loop_{name}": np.asarray(getattr(loop, name)) for name in LOOP_ARRAYS}
     for k, work in enumerate(loop._work):
         arrays[f"work_{k}"] = work
+    for name, data in loop.checkpoint_arrays().items():
+        arrays[f"extra_{name}"] = data
     arrays["rows"] = np.array(rec.rows, dtype=float).reshape(len(rec.rows), -1)
     for name, data in rec.snapshot_arrays().items():
         arrays[f"snap_{name}"] = data
@@ -193,6 +195,8 @@ def restore(sim, data: dict) -> dict:
         getattr(loop, name)[...] = data[f"loop_{name}"]
     for k, work in enumerate(loop._work):
         work[:] = data[f"work_{k}"]
+    for name, array in loop.checkpoint_arrays().items():
+        array[...] = data[f"extra_{name}"]
     loop.t = float(meta["t"])
     loop.steps = int(meta["steps"])
     rec.rows = [tuple(row) for row in data["rows"]]

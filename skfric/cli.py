@@ -11,6 +11,7 @@ from pathlib import Path
 import laws
 
 from . import figures_cli, presets, sweep_cli
+from .params import INTEGRATORS
 from .analysis import theory_cli
 
 #: Default final rod displacement of ``skfric run``: just past the first bulk slip of the
@@ -41,6 +42,13 @@ def _add_run_parser(sub) -> None:
     run.add_argument("--snapshot-u", type=float, nargs="*", default=(),
                      help="rod displacements at which interface snapshots are stored")
     run.add_argument("--dt", type=float, default=None, help="time step (default 0.9 x stable)")
+    run.add_argument("--integrator", default="explicit", choices=INTEGRATORS,
+                     help="'explicit' (default) or 'implicit': damping implicit, interface "
+                          "condensed, at --dt-factor x the stable step; check its result by "
+                          "halving --dt-factor (docs: Performance)")
+    run.add_argument("--dt-factor", type=float, default=None,
+                     help="implicit step / explicit stable step (required with "
+                          "--integrator implicit)")
     run.add_argument("--record-du", type=float, default=None,
                      help="U between records (default dx/5000)")
     run.add_argument("--threads", type=_threads, default="auto",
@@ -95,7 +103,9 @@ def _params_from_args(args):
         law = from_spec(args.law, v_rod=v_rod)
     return presets.preset(args.preset, L=args.L, W=args.W, H=args.H, dx=args.dx,
                           p_ext=args.p_ext, v_rod=args.v_rod, law=law, u_end=args.u_end,
-                          numerics=Numerics(dt=args.dt, record_du=args.record_du),
+                          numerics=Numerics(dt=args.dt, record_du=args.record_du,
+                                            integrator=args.integrator,
+                                            dt_factor=args.dt_factor),
                           snapshot_u=args.snapshot_u, stop_after_events=args.stop_after_events)
 
 
@@ -130,8 +140,10 @@ def _run(args) -> int:
                                           f"_P{args.p_ext:g}_dx{args.dx:g}")
         title = f"L/H={args.L:g}, W/H={args.W:g}, P_ext/E={args.p_ext:g}, dx={args.dx:g}"
         sim = Simulation(params)
+    scheme = ("" if params.numerics.integrator == "explicit"
+              else f", implicit at {params.numerics.dt_factor:g}x")
     print(f"skfric run: {sim.block.n_dofs} DOFs, {sim.block.bottom_nodes.size} contact nodes, "
-          f"dt = {sim.dt:.4g} (stable {sim.dt_stable:.4g}), law {params.law.name}, "
+          f"dt = {sim.dt:.4g} (stable {sim.dt_stable:.4g}{scheme}), law {params.law.name}, "
           f"U up to {params.u_end:g} -> {out}", flush=True)
     try:
         observers = []

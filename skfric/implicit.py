@@ -30,8 +30,12 @@ unilateral contact and the rigid rod are unchanged. Two ways of applying them ar
 
 Units: dimensionless, ``H = rho = E = 1`` (time in ``H sqrt(rho / E)``).
 
-This is a measurement prototype (see ``docs/performance.md``), not a selectable integrator:
-:func:`implicit_simulation` builds a regular :class:`skfric.Simulation` and swaps its loop.
+``Numerics(integrator="implicit", dt_factor=F)`` (``skfric run --integrator implicit
+--dt-factor F``) runs a simulation with :class:`ImplicitViscosityLoop` (``theta = 1``, the
+condensed interface). Its accuracy depends on the case and the step; the measurements, and
+why the step must be checked by halving it, are in ``docs/performance.md``.
+:func:`implicit_simulation` builds one with the other options of the study (``theta``,
+``interface``, ``solver``).
 """
 
 from __future__ import annotations
@@ -288,6 +292,10 @@ class ImplicitViscosityLoop(ContactLoop):
         self._vB = np.zeros(nB)
         self._state0 = self.law_state.copy()
 
+    def checkpoint_arrays(self) -> dict:
+        """The Gauss-Seidel impulses: the next step starts from them (warm start)."""
+        return {} if self.interface == "split" else {"pgs_impulse": self._p}
+
     def _advance(self, n_steps: int, t0: float, rod_on: bool) -> int:
         if self.interface == "split":
             return self._advance_split(n_steps, t0, rod_on)
@@ -363,7 +371,9 @@ class ImplicitViscosityLoop(ContactLoop):
             en[kernels.W_FRICTION] += float(vbar_B[0:3 * nb:3] @ pb[:, 0]
                                             + vbar_B[1:3 * nb:3] @ pb[:, 1])
             en[kernels.W_PRESSURE] += dt * float(vbar @ self.f_ext)
-            # D_VISCOUS is not accumulated by this prototype
+            # the damping force applied is C v^{n+1/2} (theta = 1) or C (v + theta dv)
+            cv[:] = self.matrices.C @ (v_prev + self.theta * (self.v - v_prev))
+            en[kernels.D_VISCOUS] += dt * float(vbar @ cv)
             self.u += dt * self.v
             if not np.isfinite(self.v).all():
                 return step + 1

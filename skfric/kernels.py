@@ -118,7 +118,8 @@ def csr_forces(indptr, indices, kblocks, cblocks, minv, f_ext, u, v, dt, ku, cv,
 N_CHUNKS = 64
 
 
-#: Parts each z-plane is split into (along x) for the threads of :func:`stencil_forces`.
+#: Parts each z-plane is split into (along the mid axis) for the threads of
+#: :func:`stencil_forces`.
 PLANE_PARTS = 2
 
 

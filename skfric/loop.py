@@ -136,6 +136,11 @@ class ContactLoop:
         self.energy = np.zeros(kernels.N_ENERGY)
         self._work = [np.zeros(ndof) for _ in range(3)]  # ku, cv, v_new
 
+    def checkpoint_arrays(self) -> dict:
+        """State beyond the attributes above that a checkpoint must keep (name -> array,
+        restored in place); none for the explicit loop."""
+        return {}
+
     # ------------------------------------------------------------------ stepping
     def _advance(self, n_steps: int, t0: float, rod_on: bool) -> int:
         ku, cv, v_new = self._work

@@ -17,6 +17,12 @@ _WHOLE_TOL = 1e-9
 #: Implementations of the step's ``K u + C v`` (see :class:`Numerics`).
 OPERATORS = ("csr", "stencil")
 
+#: Time integrators (see :class:`Numerics`).
+INTEGRATORS = ("explicit", "implicit")
+
+#: Largest ``Numerics.dt_factor`` accepted (300 was measured within 0.1 % on the default case).
+MAX_DT_FACTOR = 1000.0
+
 
 def _positive(name: str, value: float) -> None:
     if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
@@ -168,8 +174,8 @@ class Numerics:
     Parameters
     ----------
     dt : float or None
-        Time step; None means ``safety * dt_stable``. A value above the stability limit of
-        the mesh is refused when the simulation is set up.
+        Time step of the explicit integrator; None means ``safety * dt_stable``. A value
+        above the stability limit of the mesh is refused when the simulation is set up.
     safety : float
         Fraction of the stable step used when ``dt`` is None, in ``(0, 1]``.
     record_du : float or None
@@ -183,6 +189,17 @@ class Numerics:
         stored matrix, SIMD loops, the faster one as measured by ``skfric bench``) or the
         3x3-block CSR product of the assembled matrices (any mesh; same forces to
         round-off).
+    integrator : {"explicit", "implicit"}
+        ``"explicit"`` (the default): central differences at ``dt <= dt_stable``, which the
+        viscosity sets (``~0.056 dx^2``). ``"implicit"``: the damping taken implicitly
+        (backward Euler) and the rod, contact and friction impulses solved on the exactly
+        condensed interface (:class:`skfric.implicit.ImplicitViscosityLoop`), at
+        ``dt = dt_factor * dt_stable``. Its error depends on the case and the step (0.1 %
+        at 300x on the default case, but 13 % at 300x on a 0.5 x 0.5 block, docs:
+        "Performance"): check a result by halving ``dt_factor``.
+    dt_factor : float or None
+        Step of the implicit integrator as a multiple of the explicit stable step, in
+        ``(1, MAX_DT_FACTOR]``; required with ``integrator="implicit"``, and only there.
     """
 
     dt: float | None = None
@@ -191,6 +208,8 @@ class Numerics:
     relax_v_tol: float = 0.1
     relax_t_max: float = 500.0
     operator: str = "stencil"
+    integrator: str = "explicit"
+    dt_factor: float | None = None
 
     def __post_init__(self):
         if self.dt is not None:
@@ -203,6 +222,21 @@ class Numerics:
         _positive("relax_t_max", self.relax_t_max)
         if self.operator not in OPERATORS:
             raise ValueError(f"operator = {self.operator!r} is not one of {', '.join(OPERATORS)}")
+        if self.integrator not in INTEGRATORS:
+            raise ValueError(f"integrator = {self.integrator!r} is not one of "
+                             f"{', '.join(INTEGRATORS)}")
+        if self.integrator == "implicit":
+            f = self.dt_factor
+            if not (isinstance(f, (int, float)) and 1.0 < f <= MAX_DT_FACTOR):
+                raise ValueError(f"dt_factor = {f!r} is outside the allowed range "
+                                 f"(1, {MAX_DT_FACTOR:g}] (integrator='implicit' needs it: "
+                                 "the step as a multiple of the explicit stable step)")
+            if self.dt is not None:
+                raise ValueError(f"dt = {self.dt!r} is for the explicit integrator; give "
+                                 "dt_factor with integrator='implicit'")
+        elif self.dt_factor is not None:
+            raise ValueError(f"dt_factor = {self.dt_factor!r} is only for "
+                             "integrator='implicit'")
 
 
 @dataclasses.dataclass(frozen=True)

@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from .assembly import assemble
+from .implicit import ImplicitViscosityLoop
 from .loop import ContactLoop, stable_dt
 from .mesh import build_mesh, pressure_load
 from .params import SimulationParams
@@ -51,20 +52,26 @@ class Simulation:
         self.matrices = assemble(self.block, params.material)
         self.assembly_s = time.perf_counter() - t0
         self.dt_stable = stable_dt(self.matrices)
-        dt = params.numerics.dt
-        if dt is None:
-            dt = params.numerics.safety * self.dt_stable
+        num = params.numerics
+        dt = num.dt
+        if num.integrator == "implicit":
+            dt = num.dt_factor * self.dt_stable
+        elif dt is None:
+            dt = num.safety * self.dt_stable
         elif dt > self.dt_stable:
             raise ValueError(f"dt = {dt:g} exceeds the stability limit of this mesh: allowed "
                              f"range (0, {self.dt_stable:.6g}]")
         self.dt = dt
         load = params.loading
         self.f_ext = pressure_load(self.block, load.p_ext)
-        stencil = (build_stencil(self.block, params.material)
-                    if params.numerics.operator == "stencil" else None)
-        self.loop = ContactLoop(self.matrices, self.f_ext, self.block.bottom_nodes,
-                                self.block.dofs(self.block.rod_nodes, 1), params.law, dt,
-                                load.v_rod, stencil=stencil)
+        loop_args = (self.matrices, self.f_ext, self.block.bottom_nodes,
+                     self.block.dofs(self.block.rod_nodes, 1), params.law, dt, load.v_rod)
+        if num.integrator == "implicit":
+            self.loop = ImplicitViscosityLoop(*loop_args)
+        else:
+            stencil = (build_stencil(self.block, params.material)
+                       if num.operator == "stencil" else None)
+            self.loop = ContactLoop(*loop_args, stencil=stencil)
         self.f_n = load.p_ext * params.geometry.area
         self.recorder = Recorder(self.block.bottom_area, self.f_n,
                                  slip_threshold=VE_OVER_VROD * load.v_rod)

@@ -39,11 +39,11 @@ from pathlib import Path
 from .results import _write_atomic
 
 #: Case settings a sweep may vary: keyword arguments of :func:`skfric.presets.preset`, plus
-#: ``preset`` (its name), ``law`` (a :func:`laws.from_spec` string), ``dt`` and
-#: ``record_du`` (:class:`skfric.params.Numerics`) and ``snapshot_du`` (snapshots every
-#: ``snapshot_du`` of ``U`` up to ``u_end``).
+#: ``preset`` (its name), ``law`` (a :func:`laws.from_spec` string), ``dt``, ``record_du``,
+#: ``integrator`` and ``dt_factor`` (:class:`skfric.params.Numerics`) and ``snapshot_du``
+#: (snapshots every ``snapshot_du`` of ``U`` up to ``u_end``).
 SETTINGS = ("preset", "L", "W", "H", "dx", "p_ext", "v_rod", "u_end", "stop_after_events",
-            "law", "dt", "record_du", "snapshot_du")
+            "law", "dt", "record_du", "snapshot_du", "integrator", "dt_factor")
 
 #: Columns of ``sweep.csv`` after the case's settings.
 RESULT_COLUMNS = ("status", "mu_m_first", "mu_m_stationary", "A_c_first", "A_c_stationary",
@@ -87,7 +87,9 @@ class Case:
             raise ValueError(f"unknown sweep setting(s) {', '.join(unknown)}; allowed: "
                              + ", ".join(SETTINGS))
         name = s.pop("preset", "iwashita2023")
-        numerics = Numerics(dt=s.pop("dt", None), record_du=s.pop("record_du", None))
+        numerics = Numerics(dt=s.pop("dt", None), record_du=s.pop("record_du", None),
+                            integrator=s.pop("integrator", "explicit"),
+                            dt_factor=s.pop("dt_factor", None))
         snapshot_du = s.pop("snapshot_du", None)
         law = s.pop("law", None)
         if law is not None:

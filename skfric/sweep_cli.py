@@ -15,6 +15,7 @@ _FLAGS = {
     "--stop-after-events": ("stop_after_events", int, None), "--law": ("law", str, None),
     "--dt": ("dt", float, None), "--record-du": ("record_du", float, None),
     "--snapshot-du": ("snapshot_du", float, None), "--preset": ("preset", str, "iwashita2023"),
+    "--integrator": ("integrator", str, None), "--dt-factor": ("dt_factor", float, None),
 }
 
 

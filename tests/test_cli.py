@@ -30,7 +30,8 @@ def test_run_writes_summary_series_and_plot(tmp_path, capsys):
 
 @pytest.mark.parametrize("flag, value, name", [("--p-ext", "-0.1", "p_ext"),
                                                ("--dx", "0.3", "dx"),
-                                               ("--preset", "nope", "preset")])
+                                               ("--preset", "nope", "preset"),
+                                               ("--integrator", "implicit", "dt_factor")])
 def test_bad_input_exits_with_the_parameter_name(flag, value, name, capsys):
     with pytest.raises(SystemExit) as exc:
         main(["run", flag, value, "--u-end", "1e-5", "--quiet"])

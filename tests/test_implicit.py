@@ -1,11 +1,17 @@
-"""The implicit-viscosity prototype (skfric.implicit) on a tiny block (a few seconds)."""
+"""The implicit integrator (skfric.implicit) on tiny blocks (seconds)."""
+
+import re
 
 import numpy as np
 import pytest
 
 import skfric
+from skfric import Numerics, Simulation
+from skfric.checkpoint import Checkpointer
 from skfric.implicit import elastic_dt, implicit_simulation
 from skfric.presets import preset
+
+from conftest import small_params
 
 T_END = 6.0  # relaxation time (time units H sqrt(rho / E))
 
@@ -41,3 +47,67 @@ def test_split_interface_is_inconsistent(params, u_explicit):
     sim = implicit_simulation(params, dt_factor=50, theta=1.0, interface="split")
     u_sp = _relaxed(sim.loop)
     assert np.max(np.abs(u_sp - u_explicit)) > 5e-2 * np.max(np.abs(u_explicit))
+
+
+def _implicit(factor, **kwargs):
+    return small_params(integrator="implicit", dt_factor=factor, **kwargs)
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    (dict(integrator="implicit"), "dt_factor = None is outside the allowed range (1, 1000]"),
+    (dict(integrator="implicit", dt_factor=1.0), "outside the allowed range (1, 1000]"),
+    (dict(integrator="implicit", dt_factor=10, dt=1e-3), "dt = 0.001 is for the explicit"),
+    (dict(dt_factor=10), "dt_factor = 10 is only for integrator='implicit'"),
+    (dict(integrator="verlet"), "integrator = 'verlet' is not one of explicit, implicit"),
+])
+def test_integrator_settings_are_checked(kwargs, message):
+    with pytest.raises(ValueError, match=re.escape(message)):
+        Numerics(**kwargs)
+
+
+@pytest.fixture(scope="module")
+def first_events():
+    """mu_M of the first slip event of an H/4 cube: explicit, implicit at 10x and 20x."""
+    runs = {"explicit": small_params(u_end=0.009), 10: _implicit(10, u_end=0.009),
+            20: _implicit(20, u_end=0.009)}
+    return {key: skfric.run(p).mu_m for key, p in runs.items()}
+
+
+def test_implicit_integrator_matches_explicit_mu_m_within_1_percent(first_events):
+    """Issue 7's bar for a selectable integrator: mu_M within 1 % (measured +0.3 % at 10x,
+    with 11x fewer steps)."""
+    reference = first_events["explicit"][0]
+    assert first_events[10][0] == pytest.approx(reference, rel=0.01)
+
+
+def test_halving_the_implicit_step_exposes_a_step_that_is_too_large(first_events):
+    """At 20x the first mu_M is 3-4 % low; the check the docs prescribe (halve dt_factor and
+    compare) sees it, and the halved step agrees with the explicit run."""
+    reference = first_events["explicit"][0]
+    assert abs(first_events[20][0] / reference - 1) > 0.01
+    assert abs(first_events[20][0] / first_events[10][0] - 1) > 0.01
+
+
+def test_implicit_run_resumes_bit_for_bit(tmp_path):
+    """The Gauss-Seidel warm start is part of the checkpoint: a resumed, extended run equals
+    the run made with the larger u_end from the start."""
+    params = _implicit(10, u_end=1e-3)
+    sim = Simulation(params)
+    sim.run(checkpointer=Checkpointer(tmp_path, every_steps=3 * sim.steps_per_record))
+    longer = params.replace(u_end=2e-3)
+    resumed = Simulation.resume(tmp_path, longer).run()
+    fresh = Simulation(longer).run()
+    for name in fresh.series:
+        np.testing.assert_array_equal(resumed.series[name], fresh.series[name], err_msg=name)
+    assert fresh.summary["dt"] == pytest.approx(10 * fresh.summary["dt_stable"])
+    assert fresh.series["viscous_dissipation"][-1] > 0.0
+
+
+def test_implicit_energy_budget_closes_to_round_off():
+    """With the damping work C v^{n+1/2} accumulated, dE = W_rod + W_pressure - D_viscous -
+    D_friction - D_contact holds to round-off, as for the explicit loop."""
+    s = skfric.run(_implicit(10, u_end=3e-3)).series
+    works = (s["rod_work"] + s["pressure_work"] - s["viscous_dissipation"]
+             - s["friction_dissipation"] - s["contact_dissipation"])
+    error = (s["discrete_energy"] - s["discrete_energy"][0]) - (works - works[0])
+    assert np.abs(error).max() < 1e-10 * np.abs(s["rod_work"]).max()
