@@ -398,7 +398,8 @@ def implicit_simulation(params, dt: float | None = None, dt_factor: float | None
     Parameters
     ----------
     params : skfric.SimulationParams
-        ``params.numerics.dt`` is ignored.
+        With the explicit integrator (its loop is replaced); ``params.numerics.dt`` is
+        ignored.
     dt : float or None
         Time step (time units).
     dt_factor : float or None
