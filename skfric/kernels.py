@@ -200,6 +200,29 @@ def _node_forces(k_blocks, c_blocks, offsets, coupled, t, comps, node):
     comps[3, 0, node], comps[3, 1, node], comps[3, 2, node] = c0, c1, c2
 
 
+@numba.njit(cache=True, inline="always")
+def _store_forces(comps, order, minv, f_ext, v, dt, ku, cv, v_new, first, last):
+    """``ku``, ``cv`` (node-major) and the trial velocity of the kernel-order nodes
+    ``first <= k < last`` from ``comps[2]``, ``comps[3]``. One-dimensional views and unsigned
+    indices keep the loop free of numba's negative-index checks (this pass took 21 of the
+    90 us of the default case's forces with one thread, 13 us now)."""
+    kx, ky, kz = comps[2, 0], comps[2, 1], comps[2, 2]
+    cx, cy, cz = comps[3, 0], comps[3, 1], comps[3, 2]
+    one = numba.uint64(1)
+    for k in range(first, last):
+        j = numba.uint64(k)
+        i0 = numba.uint64(3 * order[j])
+        i1 = i0 + one
+        i2 = i1 + one
+        k0, k1, k2 = kx[j], ky[j], kz[j]
+        c0, c1, c2 = cx[j], cy[j], cz[j]
+        ku[i0], ku[i1], ku[i2] = k0, k1, k2
+        cv[i0], cv[i1], cv[i2] = c0, c1, c2
+        v_new[i0] = v[i0] + dt * minv[i0] * (f_ext[i0] - k0 - c0)
+        v_new[i1] = v[i1] + dt * minv[i1] * (f_ext[i1] - k1 - c1)
+        v_new[i2] = v[i2] + dt * minv[i2] * (f_ext[i2] - k2 - c2)
+
+
 @numba.njit(cache=True, parallel=True)
 def stencil_forces(k_blocks, c_blocks, offsets, coupled, shape, order, comps, minv, f_ext, u,
                    v, dt, ku, cv, v_new):
@@ -240,14 +263,7 @@ def stencil_forces(k_blocks, c_blocks, offsets, coupled, shape, order, comps, mi
                 node = (iz * n_mid + im) * n_fast + i_fast
                 t = tz * 9 + tm * 3 + tf
                 _node_forces(k_blocks, c_blocks, offsets, coupled, t, comps, node)
-        for k in range(first, last):
-            i = 3 * order[k]
-            for a in range(3):
-                kv = comps[2, a, k]
-                cvv = comps[3, a, k]
-                ku[i + a] = kv
-                cv[i + a] = cvv
-                v_new[i + a] = v[i + a] + dt * minv[i + a] * (f_ext[i + a] - kv - cvv)
+        _store_forces(comps, order, minv, f_ext, v, dt, ku, cv, v_new, first, last)
 
 
 @numba.njit(parallel=True, cache=True)
