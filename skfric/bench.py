@@ -24,7 +24,7 @@ import numba
 import numpy as np
 
 from .assembly import assemble
-from .kernels import stencil_forces
+from .kernels import stencil_step_forces
 from .loop import ContactLoop, stable_dt
 from .mesh import build_mesh, pressure_load
 from .presets import preset
@@ -89,14 +89,13 @@ def _case(dx: float, threads: tuple[int, ...], repeats: int, bandwidth: float) -
         v[:] += dt * minv * f
         u[:] += dt * v
 
-    work = [np.zeros(ndof) for _ in range(3)]
-    shape = np.array(stencil.shape, dtype=np.int64)
-    comps = np.zeros((4, 3, block.n_nodes))
+    stepper = loops["stencil"]
+    k_blocks, c_blocks, offsets, coupled, shape, _, comps = stepper._operator
+    minv_c, f_ext_c = (a.reshape(3, -1) for a in stepper._layout[:2])
 
-    def forces_only():
-        stencil_forces(stencil.k_blocks, stencil.c_blocks, stencil.offsets, stencil.coupled,
-                       shape, stencil.order, comps, minv, f_ext,
-                       loops["stencil"].u, loops["stencil"].v, dt, *work)
+    def forces_only():  # on the loop's component-major state, as its step computes them
+        stencil_step_forces(k_blocks, c_blocks, offsets, coupled, shape, comps, minv_c,
+                            f_ext_c, dt)
 
     steps_per_call = 10
     nnzb = K.nnz // 9

@@ -304,6 +304,7 @@ class ImplicitViscosityLoop(ContactLoop):
     def _advance_split(self, n_steps, t0, rod_on):
         ku, cv, v_new = self._work
         indptr, indices, kblocks, cblocks = self._operator
+        bottom_dofs = self._layout[2]  # node-major: the CSR loop's layout
         mass, minv, dt = self.matrices.mass, self.minv, self.dt
         for step in range(n_steps):
             # ku = K u, cv = C v and the explicit trial v_new = v + dt M^-1 (f - ku - cv)
@@ -316,7 +317,7 @@ class ImplicitViscosityLoop(ContactLoop):
             np.add(self.v, dv, out=v_new)
             if not kernels.constrain_and_update(
                     dt, t0 + step * dt, minv, self.f_ext, self.u, self.v, cv, v_new,
-                    self.bottom_nodes, self.law.slip, self.law_params, self.law_state,
+                    bottom_dofs, self.law.slip, self.law_params, self.law_state,
                     self.normal, self.traction, self.speed, self.rod_dofs, self.rod_u0,
                     self.v_rod, rod_on, self.rod_force, self.energy):
                 return step + 1

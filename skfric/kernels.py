@@ -1,7 +1,7 @@
 """numba kernels of the explicit contact loop.
 
-One call of :func:`advance_csr` or :func:`advance_stencil` performs ``n_steps`` steps of the central-difference scheme
-(velocity at half steps, viscous force at the previous half step)::
+One call of :func:`advance_csr` or :func:`advance_stencil` performs ``n_steps`` steps of the
+central-difference scheme (velocity at half steps, viscous force at the previous half step)::
 
     v*        = v^{n-1/2} + dt M^-1 (f_ext - K u^n - C v^{n-1/2})
     v^{n+1/2} = v* corrected by the rod, the normal contact and friction (per node, exact)
@@ -18,10 +18,13 @@ The kernel also accumulates the work of every force with the mid-step velocity
 ``E^{n+1/2} = 1/2 v M v + 1/2 u^{n+1} K u^n`` the budget then closes to round-off:
 ``dE = W_rod + W_pressure + W_friction + W_contact - D_viscous``.
 
-The two step kernels differ only in how they compute ``K u`` and ``C v``: a 3x3-block CSR
-product (any mesh) or the structured-grid stencil of :mod:`skfric.stencil` (the box, no
-stored matrix). Each is compiled once for all friction laws (they arrive as first-class
-functions) and cached on disk by numba.
+The two step kernels differ in how they compute ``K u`` and ``C v``, and so in the layout
+of the per-DOF arrays they step: a 3x3-block CSR product (any mesh) on the node-major
+arrays, or the structured-grid stencil of :mod:`skfric.stencil` (the box, no stored matrix)
+on a component-major copy in the stencil's node order, in which runs of nodes are
+contiguous for SIMD loops. :func:`constrain_and_update` serves both through DOF maps. Each
+is compiled once for all friction laws (they arrive as first-class functions) and cached on
+disk by numba.
 """
 
 from __future__ import annotations
@@ -48,12 +51,13 @@ _f8_2d = types.float64[:, :]
 _f8_blocks = types.float64[:, ::1]
 _f8_3d = types.float64[:, :, ::1]
 _b1_2d = types.boolean[:, ::1]
+_i8_2d = types.int64[:, ::1]
 
 #: Arguments shared by both step kernels, after their operator arrays.
 _STATE_ARGS = (
     _f8, _f8,  # inverse lumped mass, external force
     _f8, _f8, _f8, _f8, _f8,  # u, v (updated), work arrays: ku, cv, v_new
-    _i8, SLIP_KERNEL_TYPE, _f8_2d, _f8_2d,  # bottom nodes, slip kernel, law params, law state
+    _i8_2d, SLIP_KERNEL_TYPE, _f8_2d, _f8_2d,  # bottom DOFs (n, 3), slip kernel, law params, state
     _f8, _f8_2d, _f8,  # out per bottom node: normal force, traction (n, 2), slip speed
     _i8, _f8, types.float64, types.boolean, _f8,  # rod DOFs, rod u0, v_rod, rod on, rod force
     _f8,  # energy accumulator (N_ENERGY,)
@@ -223,47 +227,87 @@ def _store_forces(comps, order, minv, f_ext, v, dt, ku, cv, v_new, first, last):
         v_new[i2] = v[i2] + dt * minv[i2] * (f_ext[i2] - k2 - c2)
 
 
+@numba.njit(cache=True, inline="always")
+def _part_forces(item, k_blocks, c_blocks, offsets, coupled, shape, comps):
+    """K u and C v into ``comps[2]``, ``comps[3]`` for work item ``item`` (a part of a
+    z-plane); return its kernel-order node range ``first, last``.
+
+    Every z-plane is split along the mid axis into :data:`PLANE_PARTS` parts. In a part, the
+    nodes inside along the mid axis (and the fast-axis faces between them) form one
+    contiguous run that gets the stencil of the type "inside along mid and fast" as SIMD
+    loops; the mid-axis face lines get theirs the same way; then the fast-axis face nodes,
+    which got wrong values in the first run, are recomputed one by one. Every node's forces
+    are stored (no zeroing pass): its first coupled block is stored, the others added.
+    """
+    n_mid, n_fast, nz = shape[0], shape[1], shape[2]
+    iz = item // PLANE_PARTS
+    part = item % PLANE_PARTS
+    tz = 0 if iz == 0 else (2 if iz == nz - 1 else 1)
+    ma = part * n_mid // PLANE_PARTS
+    mb = (part + 1) * n_mid // PLANE_PARTS
+    ia, ib = max(ma, 1), min(mb, n_mid - 1)
+    if ia < ib:  # lines inside along mid: one run, fast-axis faces included (redone below)
+        _run_forces(k_blocks, c_blocks, offsets, coupled, tz * 9 + 4, comps,
+                    (iz * n_mid + ia) * n_fast + 1, (iz * n_mid + ib) * n_fast - 1)
+    for im, tm in ((0, 0), (n_mid - 1, 2)):  # the mid-axis face lines
+        if ma <= im < mb:
+            _run_forces(k_blocks, c_blocks, offsets, coupled, tz * 9 + tm * 3 + 1,
+                        comps, (iz * n_mid + im) * n_fast + 1,
+                        (iz * n_mid + im + 1) * n_fast - 1)
+    for im in range(ma, mb):  # the fast-axis face nodes, one by one
+        tm = 0 if im == 0 else (2 if im == n_mid - 1 else 1)
+        for i_fast, tf in ((0, 0), (n_fast - 1, 2)):
+            node = (iz * n_mid + im) * n_fast + i_fast
+            t = tz * 9 + tm * 3 + tf
+            _node_forces(k_blocks, c_blocks, offsets, coupled, t, comps, node)
+    return (iz * n_mid + ma) * n_fast, (iz * n_mid + mb) * n_fast
+
+
 @numba.njit(cache=True, parallel=True)
 def stencil_forces(k_blocks, c_blocks, offsets, coupled, shape, order, comps, minv, f_ext, u,
                    v, dt, ku, cv, v_new):
     """Same results as :func:`csr_forces` from the per-type stencils of :mod:`skfric.stencil`.
 
     ``k_blocks``, ``c_blocks``: ``(27 types, 27 offsets, 9)``, ``shape`` ``(N_mid, N_fast,
-    Nz)`` and ``order`` in the stencil's node order; ``comps``: ``(4, 3, n_nodes)`` scratch
-    for u, v, K u, C v, component-major in that order. Every z-plane is split along the mid
-    axis into :data:`PLANE_PARTS` parts, one work item each. In a part, the nodes inside
-    along the mid axis (and the fast-axis faces between them) form one contiguous run that
-    gets the stencil of the type "inside along mid and fast" as SIMD loops; the mid-axis
-    face lines get theirs the same way; then the fast-axis face nodes, which got wrong
-    values in the first run, are recomputed one by one. Each step stores every node's
-    forces (no zeroing pass): its first coupled block is stored, the others added.
+    Nz)`` and ``order`` in the stencil's node order; ``comps``: ``(5, 3, n_nodes)`` scratch,
+    component-major in that order (see :func:`stencil_step_forces`). Node-major in and out,
+    so it copies ``u``, ``v`` in and the results out; the loop's step does not.
     """
-    n_mid, n_fast, nz = shape[0], shape[1], shape[2]
     to_components(u, v, order, comps)
-    for item in numba.prange(nz * PLANE_PARTS):
-        iz = item // PLANE_PARTS
-        part = item % PLANE_PARTS
-        tz = 0 if iz == 0 else (2 if iz == nz - 1 else 1)
-        ma = part * n_mid // PLANE_PARTS
-        mb = (part + 1) * n_mid // PLANE_PARTS
-        first = (iz * n_mid + ma) * n_fast
-        last = (iz * n_mid + mb) * n_fast
-        ia, ib = max(ma, 1), min(mb, n_mid - 1)
-        if ia < ib:  # lines inside along mid: one run, fast-axis faces included (redone below)
-            _run_forces(k_blocks, c_blocks, offsets, coupled, tz * 9 + 4, comps,
-                        (iz * n_mid + ia) * n_fast + 1, (iz * n_mid + ib) * n_fast - 1)
-        for im, tm in ((0, 0), (n_mid - 1, 2)):  # the mid-axis face lines
-            if ma <= im < mb:
-                _run_forces(k_blocks, c_blocks, offsets, coupled, tz * 9 + tm * 3 + 1,
-                            comps, (iz * n_mid + im) * n_fast + 1,
-                            (iz * n_mid + im + 1) * n_fast - 1)
-        for im in range(ma, mb):  # the fast-axis face nodes, one by one
-            tm = 0 if im == 0 else (2 if im == n_mid - 1 else 1)
-            for i_fast, tf in ((0, 0), (n_fast - 1, 2)):
-                node = (iz * n_mid + im) * n_fast + i_fast
-                t = tz * 9 + tm * 3 + tf
-                _node_forces(k_blocks, c_blocks, offsets, coupled, t, comps, node)
+    for item in numba.prange(shape[2] * PLANE_PARTS):
+        first, last = _part_forces(item, k_blocks, c_blocks, offsets, coupled, shape, comps)
         _store_forces(comps, order, minv, f_ext, v, dt, ku, cv, v_new, first, last)
+
+
+@numba.njit(cache=True, parallel=True)
+def stencil_step_forces(k_blocks, c_blocks, offsets, coupled, shape, comps, minv, f_ext, dt):
+    """The stencil's ``K u``, ``C v`` and trial velocity, all component-major in the
+    stencil's node order: ``comps[0]`` u, ``comps[1]`` v in; ``comps[2]`` K u, ``comps[3]``
+    C v, ``comps[4]`` the trial velocity out; ``minv``, ``f_ext`` ``(3, n_nodes)``."""
+    for item in numba.prange(shape[2] * PLANE_PARTS):
+        first, last = _part_forces(item, k_blocks, c_blocks, offsets, coupled, shape, comps)
+        for a in range(3):
+            ka, ca, va, wa = comps[2, a], comps[3, a], comps[1, a], comps[4, a]
+            ma, fa = minv[a], f_ext[a]
+            for k in range(first, last):
+                j = numba.uint64(k)
+                wa[j] = va[j] + dt * ma[j] * (fa[j] - ka[j] - ca[j])
+
+
+@numba.njit(cache=True, parallel=True)
+def from_components(comps, order, u, v, ku, cv, v_new):
+    """Copy ``comps[0..4]`` (u, v, K u, C v, trial velocity; component-major in the
+    stencil's node order) back to the node-major ``u``, ``v``, ``ku``, ``cv``, ``v_new``."""
+    n_nodes = comps.shape[2]
+    for c in numba.prange(N_CHUNKS):
+        for k in range(c * n_nodes // N_CHUNKS, (c + 1) * n_nodes // N_CHUNKS):
+            i = 3 * order[k]
+            for a in range(3):
+                u[i + a] = comps[0, a, k]
+                v[i + a] = comps[1, a, k]
+                ku[i + a] = comps[2, a, k]
+                cv[i + a] = comps[3, a, k]
+                v_new[i + a] = comps[4, a, k]
 
 
 @numba.njit(parallel=True, cache=True)
@@ -286,12 +330,14 @@ def update_positions(dt, f_ext, cv, v_new, v, u, partial):
 
 
 @numba.njit(CONSTRAIN_SIGNATURE, cache=True)
-def constrain_and_update(dt, t, minv, f_ext, u, v, cv, v_new, bottom_nodes, slip, law_params,
+def constrain_and_update(dt, t, minv, f_ext, u, v, cv, v_new, bottom_dofs, slip, law_params,
                          law_state, normal, traction, speed, rod_dofs, rod_u0, v_rod, rod_on,
                          rod_force, energy):
     """Rod, contact and friction corrections of ``v_new``, the works, and ``u, v`` update.
 
-    Returns False when the state became non-finite.
+    The per-DOF arrays may be in any layout: ``bottom_dofs[b]`` gives the x, y, z entries of
+    bottom node ``b`` and ``rod_dofs`` the rod's entries in it (node-major for the CSR loop,
+    component-major for the stencil loop). Returns False when the state became non-finite.
     """
     # Rigid rod: prescribed y-displacement at the rod nodes.
     if rod_on:
@@ -303,18 +349,18 @@ def constrain_and_update(dt, t, minv, f_ext, u, v, cv, v_new, bottom_nodes, slip
             energy[W_ROD] += dt * 0.5 * (vr + v[d]) * force
             v_new[d] = vr
     # Bottom: unilateral normal contact, then friction through the law.
-    for b in range(bottom_nodes.size):
-        d = 3 * bottom_nodes[b]
-        m = 1.0 / minv[d]
-        vz_trial = v_new[d + 2]
+    for b in range(bottom_dofs.shape[0]):
+        dx, dy, dz = bottom_dofs[b, 0], bottom_dofs[b, 1], bottom_dofs[b, 2]
+        m = 1.0 / minv[dx]
+        vz_trial = v_new[dz]
         vz = vz_trial
         n_force = 0.0
-        if u[d + 2] + dt * vz_trial < 0.0:
-            vz = -u[d + 2] / dt
+        if u[dz] + dt * vz_trial < 0.0:
+            vz = -u[dz] / dt
             n_force = m * (vz - vz_trial) / dt
-        v_new[d + 2] = vz
-        wx = v_new[d]
-        wy = v_new[d + 1]
+        v_new[dz] = vz
+        wx = v_new[dx]
+        wy = v_new[dy]
         w = np.sqrt(wx * wx + wy * wy)
         s, mu = slip(w, dt * n_force / m, dt, law_params, b, law_state)
         scale = s / w if w > 0.0 else 0.0
@@ -322,14 +368,14 @@ def constrain_and_update(dt, t, minv, f_ext, u, v, cv, v_new, bottom_nodes, slip
         vy = wy * scale
         tx = m * (vx - wx) / dt
         ty = m * (vy - wy) / dt
-        v_new[d] = vx
-        v_new[d + 1] = vy
+        v_new[dx] = vx
+        v_new[dy] = vy
         normal[b] = n_force
         traction[b, 0] = tx
         traction[b, 1] = ty
         speed[b] = s
-        energy[W_FRICTION] += 0.5 * dt * ((vx + v[d]) * tx + (vy + v[d + 1]) * ty)
-        energy[W_CONTACT] += 0.5 * dt * (vz + v[d + 2]) * n_force
+        energy[W_FRICTION] += 0.5 * dt * ((vx + v[dx]) * tx + (vy + v[dy]) * ty)
+        energy[W_CONTACT] += 0.5 * dt * (vz + v[dz]) * n_force
     # Work of pressure and viscosity, and the position update (all DOFs, in parallel).
     partial = np.empty((2, N_CHUNKS))
     update_positions(dt, f_ext, cv, v_new, v, u, partial)
@@ -345,7 +391,7 @@ def constrain_and_update(dt, t, minv, f_ext, u, v, cv, v_new, bottom_nodes, slip
 
 @numba.njit(CSR_SIGNATURE, cache=True)
 def advance_csr(n_steps, dt, t0, indptr, indices, kblocks, cblocks, minv, f_ext, u, v, ku, cv,
-                v_new, bottom_nodes, slip, law_params, law_state, normal, traction, speed,
+                v_new, bottom_dofs, slip, law_params, law_state, normal, traction, speed,
                 rod_dofs, rod_u0, v_rod, rod_on, rod_force, energy):
     """Advance ``n_steps`` steps in place with the CSR operator; return the steps done.
 
@@ -354,7 +400,7 @@ def advance_csr(n_steps, dt, t0, indptr, indices, kblocks, cblocks, minv, f_ext,
     for step in range(n_steps):
         csr_forces(indptr, indices, kblocks, cblocks, minv, f_ext, u, v, dt, ku, cv, v_new)
         if not constrain_and_update(dt, t0 + step * dt, minv, f_ext, u, v, cv, v_new,
-                                    bottom_nodes, slip, law_params, law_state, normal,
+                                    bottom_dofs, slip, law_params, law_state, normal,
                                     traction, speed, rod_dofs, rod_u0, v_rod, rod_on,
                                     rod_force, energy):
             return step + 1
@@ -363,16 +409,31 @@ def advance_csr(n_steps, dt, t0, indptr, indices, kblocks, cblocks, minv, f_ext,
 
 @numba.njit(STENCIL_SIGNATURE, cache=True)
 def advance_stencil(n_steps, dt, t0, k_blocks, c_blocks, offsets, coupled, shape, order,
-                    comps, minv, f_ext, u, v, ku, cv, v_new, bottom_nodes, slip, law_params,
+                    comps, minv, f_ext, u, v, ku, cv, v_new, bottom_dofs, slip, law_params,
                     law_state, normal, traction, speed, rod_dofs, rod_u0, v_rod, rod_on,
                     rod_force, energy):
-    """Advance ``n_steps`` steps in place with the stencil operator; return the steps done."""
+    """Advance ``n_steps`` steps in place with the stencil operator; return the steps done.
+
+    The steps run on the component-major copy of the state in ``comps`` (no per-step
+    reordering): ``minv``, ``f_ext``, ``bottom_dofs`` and ``rod_dofs`` come in that layout
+    (flat, ``a * n_nodes + k``), while ``u``, ``v`` and the work arrays are node-major and are
+    copied in at the start and out at the end of the call.
+    """
+    n = comps.shape[2]
+    to_components(u, v, order, comps)
+    minv_c = minv.reshape((3, n))
+    f_ext_c = f_ext.reshape((3, n))
+    u_c, v_c = comps[0].reshape(3 * n), comps[1].reshape(3 * n)
+    cv_c, v_new_c = comps[3].reshape(3 * n), comps[4].reshape(3 * n)
+    done = n_steps
     for step in range(n_steps):
-        stencil_forces(k_blocks, c_blocks, offsets, coupled, shape, order, comps, minv,
-                       f_ext, u, v, dt, ku, cv, v_new)
-        if not constrain_and_update(dt, t0 + step * dt, minv, f_ext, u, v, cv, v_new,
-                                    bottom_nodes, slip, law_params, law_state, normal,
+        stencil_step_forces(k_blocks, c_blocks, offsets, coupled, shape, comps, minv_c,
+                            f_ext_c, dt)
+        if not constrain_and_update(dt, t0 + step * dt, minv, f_ext, u_c, v_c, cv_c, v_new_c,
+                                    bottom_dofs, slip, law_params, law_state, normal,
                                     traction, speed, rod_dofs, rod_u0, v_rod, rod_on,
                                     rod_force, energy):
-            return step + 1
-    return n_steps
+            done = step + 1
+            break
+    from_components(comps, order, u, v, ku, cv, v_new)
+    return done

@@ -106,18 +106,35 @@ class ContactLoop:
                  stencil: Stencil | None = None):
         self.matrices = matrices
         self.stencil = stencil
-        if stencil is None:
-            self._operator = _block_csr(matrices)
-        else:
-            st = stencil
-            comps = np.zeros((4, 3, matrices.K.shape[0] // 3))  # see kernels.stencil_forces
-            self._operator = (st.k_blocks, st.c_blocks, st.offsets, st.coupled,
-                              np.array(st.shape, np.int64), st.order, comps)
         ndof = matrices.K.shape[0]
         self.minv = 1.0 / matrices.mass
         self.f_ext = np.ascontiguousarray(f_ext, dtype=float)
         self.bottom_nodes = np.ascontiguousarray(bottom_nodes, dtype=np.int64)
         self.rod_dofs = np.ascontiguousarray(rod_dofs, dtype=np.int64)
+        # x, y, z entries of each bottom node and the rod's entries in the kernel's layout
+        # of the per-DOF arrays (with them the inverse mass and the load in that layout)
+        dof = 3 * self.bottom_nodes[:, None] + np.arange(3)
+        if stencil is None:
+            self._operator = _block_csr(matrices)
+            self._layout = (self.minv, self.f_ext, dof, self.rod_dofs)
+        else:
+            st = stencil
+            n = ndof // 3
+            comps = np.zeros((5, 3, n))  # u, v, K u, C v, v_new: see kernels.advance_stencil
+            self._operator = (st.k_blocks, st.c_blocks, st.offsets, st.coupled,
+                              np.array(st.shape, np.int64), st.order, comps)
+            position = np.empty(n, dtype=np.int64)  # kernel-order index of each mesh node
+            position[st.order] = np.arange(n)
+
+            def component_major(node_dofs):
+                return (node_dofs % 3) * n + position[node_dofs // 3]
+
+            def reorder(values):
+                return np.ascontiguousarray(values.reshape(n, 3)[st.order].T).ravel()
+
+            self._layout = (reorder(self.minv), reorder(self.f_ext), component_major(dof),
+                            component_major(self.rod_dofs))
+        self._layout = tuple(np.ascontiguousarray(a) for a in self._layout)
         self.law = law
         self.dt = float(dt)
         self.v_rod = float(v_rod)
@@ -144,12 +161,13 @@ class ContactLoop:
     # ------------------------------------------------------------------ stepping
     def _advance(self, n_steps: int, t0: float, rod_on: bool) -> int:
         ku, cv, v_new = self._work
+        minv, f_ext, bottom_dofs, rod_dofs = self._layout
         step = kernels.advance_csr if self.stencil is None else kernels.advance_stencil
         return step(
-            n_steps, self.dt, t0, *self._operator, self.minv, self.f_ext, self.u, self.v, ku, cv,
-            v_new, self.bottom_nodes, self.law.slip, self.law_params, self.law_state,
-            self.normal, self.traction, self.speed, self.rod_dofs, self.rod_u0, self.v_rod,
-            rod_on, self.rod_force, self.energy)
+            n_steps, self.dt, t0, *self._operator, minv, f_ext, self.u, self.v, ku, cv, v_new,
+            bottom_dofs, self.law.slip, self.law_params, self.law_state, self.normal,
+            self.traction, self.speed, rod_dofs, self.rod_u0, self.v_rod, rod_on,
+            self.rod_force, self.energy)
 
     def advance(self, n_steps: int) -> int:
         """Advance the loading stage by ``n_steps`` steps; return the steps done.

@@ -30,7 +30,7 @@ def test_stencil_forces_equal_csr_forces(cells, rng):
     out_csr = [np.zeros(n) for _ in range(3)]
     out_st = [np.zeros(n) for _ in range(3)]
     csr_forces(*_block_csr(mats), minv, f_ext, u, v, dt, *out_csr)
-    comps = np.zeros((4, 3, block.n_nodes))
+    comps = np.zeros((5, 3, block.n_nodes))
     stencil_forces(st.k_blocks, st.c_blocks, st.offsets, st.coupled, np.array(st.shape),
                    st.order, comps, minv, f_ext, u, v, dt, *out_st)
     np.testing.assert_allclose(out_csr[0], mats.K @ u, rtol=0, atol=1e-12 * abs(mats.K).max())
