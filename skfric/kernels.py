@@ -228,6 +228,16 @@ def _store_forces(comps, order, minv, f_ext, v, dt, ku, cv, v_new, first, last):
 
 
 @numba.njit(cache=True, inline="always")
+def _part(item, shape):
+    """Work item ``item`` of the stencil loops: its z-plane ``iz`` and mid-axis lines
+    ``ma <= i_mid < mb`` (kernel-order nodes ``(iz * N_mid + ma) * N_fast`` up to
+    ``(iz * N_mid + mb) * N_fast``)."""
+    iz = item // PLANE_PARTS
+    part = item % PLANE_PARTS
+    return iz, part * shape[0] // PLANE_PARTS, (part + 1) * shape[0] // PLANE_PARTS
+
+
+@numba.njit(cache=True, inline="always")
 def _part_forces(item, k_blocks, c_blocks, offsets, coupled, shape, comps):
     """K u and C v into ``comps[2]``, ``comps[3]`` for work item ``item`` (a part of a
     z-plane); return its kernel-order node range ``first, last``.
@@ -240,11 +250,8 @@ def _part_forces(item, k_blocks, c_blocks, offsets, coupled, shape, comps):
     are stored (no zeroing pass): its first coupled block is stored, the others added.
     """
     n_mid, n_fast, nz = shape[0], shape[1], shape[2]
-    iz = item // PLANE_PARTS
-    part = item % PLANE_PARTS
+    iz, ma, mb = _part(item, shape)
     tz = 0 if iz == 0 else (2 if iz == nz - 1 else 1)
-    ma = part * n_mid // PLANE_PARTS
-    mb = (part + 1) * n_mid // PLANE_PARTS
     ia, ib = max(ma, 1), min(mb, n_mid - 1)
     if ia < ib:  # lines inside along mid: one run, fast-axis faces included (redone below)
         _run_forces(k_blocks, c_blocks, offsets, coupled, tz * 9 + 4, comps,
@@ -295,6 +302,30 @@ def stencil_step_forces(k_blocks, c_blocks, offsets, coupled, shape, comps, minv
 
 
 @numba.njit(cache=True, parallel=True)
+def update_stencil_positions(dt, shape, comps, f_ext, partial):
+    """:func:`update_positions` on the stencil loop's component-major state (``comps[0]`` u,
+    ``[1]`` v, ``[3]`` C v, ``[4]`` v_new; ``f_ext`` ``(3, n_nodes)``), by the work items of
+    :func:`stencil_step_forces`, so that each thread updates the nodes whose forces it
+    computed (they are in its cache). ``partial``: ``(2, n_items)``, a fixed partition."""
+    n_mid, n_fast = shape[0], shape[1]
+    for item in numba.prange(shape[2] * PLANE_PARTS):
+        iz, ma, mb = _part(item, shape)
+        w_pressure = 0.0
+        d_viscous = 0.0
+        for a in range(3):
+            ua, va, ca, wa, fa = comps[0, a], comps[1, a], comps[3, a], comps[4, a], f_ext[a]
+            for k in range((iz * n_mid + ma) * n_fast, (iz * n_mid + mb) * n_fast):
+                j = numba.uint64(k)
+                vbar = 0.5 * (wa[j] + va[j])
+                w_pressure += vbar * fa[j]
+                d_viscous += vbar * ca[j]
+                va[j] = wa[j]
+                ua[j] += dt * wa[j]
+        partial[0, item] = w_pressure
+        partial[1, item] = d_viscous
+
+
+@numba.njit(cache=True, parallel=True)
 def from_components(comps, order, u, v, ku, cv, v_new):
     """Copy ``comps[0..4]`` (u, v, K u, C v, trial velocity; component-major in the
     stencil's node order) back to the node-major ``u``, ``v``, ``ku``, ``cv``, ``v_new``."""
@@ -329,15 +360,15 @@ def update_positions(dt, f_ext, cv, v_new, v, u, partial):
         partial[1, c] = d_viscous
 
 
-@numba.njit(CONSTRAIN_SIGNATURE, cache=True)
-def constrain_and_update(dt, t, minv, f_ext, u, v, cv, v_new, bottom_dofs, slip, law_params,
-                         law_state, normal, traction, speed, rod_dofs, rod_u0, v_rod, rod_on,
-                         rod_force, energy):
-    """Rod, contact and friction corrections of ``v_new``, the works, and ``u, v`` update.
+@numba.njit(cache=True)
+def constrain(dt, t, minv, u, v, v_new, bottom_dofs, slip, law_params, law_state, normal,
+              traction, speed, rod_dofs, rod_u0, v_rod, rod_on, rod_force, energy):
+    """Rod, contact and friction corrections of ``v_new`` and their works (serial: a few
+    hundred nodes).
 
     The per-DOF arrays may be in any layout: ``bottom_dofs[b]`` gives the x, y, z entries of
     bottom node ``b`` and ``rod_dofs`` the rod's entries in it (node-major for the CSR loop,
-    component-major for the stencil loop). Returns False when the state became non-finite.
+    component-major for the stencil loop).
     """
     # Rigid rod: prescribed y-displacement at the rod nodes.
     if rod_on:
@@ -376,17 +407,33 @@ def constrain_and_update(dt, t, minv, f_ext, u, v, cv, v_new, bottom_dofs, slip,
         speed[b] = s
         energy[W_FRICTION] += 0.5 * dt * ((vx + v[dx]) * tx + (vy + v[dy]) * ty)
         energy[W_CONTACT] += 0.5 * dt * (vz + v[dz]) * n_force
-    # Work of pressure and viscosity, and the position update (all DOFs, in parallel).
-    partial = np.empty((2, N_CHUNKS))
-    update_positions(dt, f_ext, cv, v_new, v, u, partial)
+
+
+@numba.njit(cache=True)
+def add_works(dt, partial, energy):
+    """Add the per-chunk sums of :func:`update_positions` (or
+    :func:`update_stencil_positions`) to the works, in chunk order; False if non-finite."""
     w_pressure = 0.0
     d_viscous = 0.0
-    for c in range(N_CHUNKS):
+    for c in range(partial.shape[1]):
         w_pressure += partial[0, c]
         d_viscous += partial[1, c]
     energy[W_PRESSURE] += dt * w_pressure
     energy[D_VISCOUS] += dt * d_viscous
     return np.isfinite(d_viscous)
+
+
+@numba.njit(CONSTRAIN_SIGNATURE, cache=True)
+def constrain_and_update(dt, t, minv, f_ext, u, v, cv, v_new, bottom_dofs, slip, law_params,
+                         law_state, normal, traction, speed, rod_dofs, rod_u0, v_rod, rod_on,
+                         rod_force, energy):
+    """:func:`constrain`, then the works of pressure and viscosity and the ``u, v`` update of
+    all DOFs (:func:`update_positions`). Returns False when the state became non-finite."""
+    constrain(dt, t, minv, u, v, v_new, bottom_dofs, slip, law_params, law_state, normal,
+              traction, speed, rod_dofs, rod_u0, v_rod, rod_on, rod_force, energy)
+    partial = np.empty((2, N_CHUNKS))
+    update_positions(dt, f_ext, cv, v_new, v, u, partial)
+    return add_works(dt, partial, energy)
 
 
 @numba.njit(CSR_SIGNATURE, cache=True)
@@ -424,15 +471,17 @@ def advance_stencil(n_steps, dt, t0, k_blocks, c_blocks, offsets, coupled, shape
     minv_c = minv.reshape((3, n))
     f_ext_c = f_ext.reshape((3, n))
     u_c, v_c = comps[0].reshape(3 * n), comps[1].reshape(3 * n)
-    cv_c, v_new_c = comps[3].reshape(3 * n), comps[4].reshape(3 * n)
+    v_new_c = comps[4].reshape(3 * n)
+    partial = np.empty((2, shape[2] * PLANE_PARTS))
     done = n_steps
     for step in range(n_steps):
         stencil_step_forces(k_blocks, c_blocks, offsets, coupled, shape, comps, minv_c,
                             f_ext_c, dt)
-        if not constrain_and_update(dt, t0 + step * dt, minv, f_ext, u_c, v_c, cv_c, v_new_c,
-                                    bottom_dofs, slip, law_params, law_state, normal,
-                                    traction, speed, rod_dofs, rod_u0, v_rod, rod_on,
-                                    rod_force, energy):
+        constrain(dt, t0 + step * dt, minv, u_c, v_c, v_new_c, bottom_dofs, slip, law_params,
+                  law_state, normal, traction, speed, rod_dofs, rod_u0, v_rod, rod_on,
+                  rod_force, energy)
+        update_stencil_positions(dt, shape, comps, f_ext_c, partial)
+        if not add_works(dt, partial, energy):
             done = step + 1
             break
     from_components(comps, order, u, v, ku, cv, v_new)
