@@ -22,7 +22,7 @@ The two step kernels differ in how they compute ``K u`` and ``C v``, and so in t
 of the per-DOF arrays they step: a 3x3-block CSR product (any mesh) on the node-major
 arrays, or the structured-grid stencil of :mod:`skfric.stencil` (the box, no stored matrix)
 on a component-major copy in the stencil's node order, in which runs of nodes are
-contiguous for SIMD loops. :func:`constrain_and_update` serves both through DOF maps. Each
+contiguous for SIMD loops. :func:`constrain` serves both through DOF maps. Each
 is compiled once for all friction laws (they arrive as first-class functions) and cached on
 disk by numba.
 """
