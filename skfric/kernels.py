@@ -301,6 +301,22 @@ def stencil_step_forces(k_blocks, c_blocks, offsets, coupled, shape, comps, minv
                 wa[j] = va[j] + dt * ma[j] * (fa[j] - ka[j] - ca[j])
 
 
+@numba.njit(cache=True, inline="always")
+def _update_run(dt, f_ext, cv, v_new, v, u, start, stop, works):
+    """``v = v_new``, ``u += dt v_new`` for entries ``start <= i < stop``; return ``works``
+    (pressure, viscous) plus their sums of ``vbar f_ext`` and ``vbar cv``, ``vbar`` the
+    mid-step velocity."""
+    w_pressure, d_viscous = works
+    for k in range(start, stop):
+        i = numba.uint64(k)
+        vbar = 0.5 * (v_new[i] + v[i])
+        w_pressure += vbar * f_ext[i]
+        d_viscous += vbar * cv[i]
+        v[i] = v_new[i]
+        u[i] += dt * v_new[i]
+    return w_pressure, d_viscous
+
+
 @numba.njit(cache=True, parallel=True)
 def update_stencil_positions(dt, shape, comps, f_ext, partial):
     """:func:`update_positions` on the stencil loop's component-major state (``comps[0]`` u,
@@ -310,19 +326,12 @@ def update_stencil_positions(dt, shape, comps, f_ext, partial):
     n_mid, n_fast = shape[0], shape[1]
     for item in numba.prange(shape[2] * PLANE_PARTS):
         iz, ma, mb = _part(item, shape)
-        w_pressure = 0.0
-        d_viscous = 0.0
+        works = (0.0, 0.0)
         for a in range(3):
-            ua, va, ca, wa, fa = comps[0, a], comps[1, a], comps[3, a], comps[4, a], f_ext[a]
-            for k in range((iz * n_mid + ma) * n_fast, (iz * n_mid + mb) * n_fast):
-                j = numba.uint64(k)
-                vbar = 0.5 * (wa[j] + va[j])
-                w_pressure += vbar * fa[j]
-                d_viscous += vbar * ca[j]
-                va[j] = wa[j]
-                ua[j] += dt * wa[j]
-        partial[0, item] = w_pressure
-        partial[1, item] = d_viscous
+            works = _update_run(dt, f_ext[a], comps[3, a], comps[4, a], comps[1, a],
+                                comps[0, a], (iz * n_mid + ma) * n_fast,
+                                (iz * n_mid + mb) * n_fast, works)
+        partial[0, item], partial[1, item] = works
 
 
 @numba.njit(cache=True, parallel=True)
@@ -348,16 +357,8 @@ def update_positions(dt, f_ext, cv, v_new, v, u, partial):
     n = u.size
     n_chunks = partial.shape[1]
     for c in numba.prange(n_chunks):
-        w_pressure = 0.0
-        d_viscous = 0.0
-        for i in range(c * n // n_chunks, (c + 1) * n // n_chunks):
-            vbar = 0.5 * (v_new[i] + v[i])
-            w_pressure += vbar * f_ext[i]
-            d_viscous += vbar * cv[i]
-            v[i] = v_new[i]
-            u[i] += dt * v_new[i]
-        partial[0, c] = w_pressure
-        partial[1, c] = d_viscous
+        partial[0, c], partial[1, c] = _update_run(dt, f_ext, cv, v_new, v, u, c * n // n_chunks,
+                                                   (c + 1) * n // n_chunks, (0.0, 0.0))
 
 
 @numba.njit(cache=True)
