@@ -1,16 +1,19 @@
-"""The ``skfric`` command line: ``skfric run`` (and the subcommands later issues add)."""
+"""The ``skfric`` command line: ``run``, ``bench``, ``theory``, ``figures`` and ``sweep``."""
 
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
+import shutil
 import sys
 import time
 from pathlib import Path
 
 import laws
 
-from . import figures_cli, presets, sweep_cli
+from . import __version__, figures_cli, presets, sweep_cli
+from .arglist import ListArg
 from .params import INTEGRATORS
 from .analysis import theory_cli
 
@@ -19,58 +22,91 @@ from .analysis import theory_cli
 #: over by U = 0.0302; the second peak, 0.2837, comes at U = 0.0572).
 DEFAULT_U_END = 0.032
 
+#: Flags of ``skfric run`` that set a parameter: flag dest -> where it goes (``preset``'s
+#: keyword, or ``numerics`` for a :class:`skfric.params.Numerics` field).
+_PRESET_FLAGS = ("L", "W", "H", "dx", "p_ext", "v_rod", "law", "u_end", "stop_after_events",
+                 "snapshot_u")
+_NUMERICS_FLAGS = ("dt", "record_du", "integrator", "dt_factor")
+
+#: Flags a resumed run may change (it goes further, or records more on the way).
+_EXTENDABLE_FLAGS = ("u_end", "stop_after_events", "snapshot_u", "snapshot_du")
+
+#: Files of a result folder that ``skfric run`` writes (``--force`` removes them first).
+_RESULT_FILES = ("summary.json", "timeseries.npz", "interface.npz", "ratio_vs_U.png")
+_RESULT_FOLDERS = ("checkpoints", "vtk")
+
 
 def _add_run_parser(sub) -> None:
-    run = sub.add_parser("run", help="run the 3D block simulation",
-                         description="Relax the block under P_ext, then push it with the rod up "
-                         "to U = --u-end; write summary.json, the time series and a plot of "
-                         "F_T/F_N against U. Values are dimensionless (H = rho = E = 1). "
-                         "Defaults: the paper's Fig. 2(a) case at dx = H/10.")
-    run.add_argument("--preset", default="iwashita2023", choices=presets.PRESETS)
-    run.add_argument("--L", type=float, default=1.0, help="length along the push (default 1)")
-    run.add_argument("--W", type=float, default=2.0, help="width (default 2)")
-    run.add_argument("--H", type=float, default=1.0, help="height (default 1)")
-    run.add_argument("--dx", type=float, default=0.1, help="cube side (default 0.1 = H/10)")
-    run.add_argument("--p-ext", type=float, default=0.006, help="top pressure / E (default 0.006)")
-    run.add_argument("--v-rod", type=float, default=None, help="rod speed (default: preset's)")
-    run.add_argument("--law", default=None,
-                     help="friction law, NAME[:key=value,...] (default: the preset's "
-                          "velocity-weakening law, v_e = 0.025 v_rod). Laws and defaults: "
-                          + "; ".join(laws.spec_help().splitlines()))
-    run.add_argument("--u-end", type=float, default=DEFAULT_U_END,
-                     help=f"final rod displacement (default {DEFAULT_U_END:g})")
-    run.add_argument("--snapshot-u", type=float, nargs="*", default=(),
-                     help="rod displacements at which interface snapshots are stored")
-    run.add_argument("--dt", type=float, default=None, help="time step (default 0.9 x stable)")
-    run.add_argument("--integrator", default="explicit", choices=INTEGRATORS,
-                     help="'explicit' (default) or 'implicit': damping implicit, interface "
-                          "condensed, at --dt-factor x the stable step; check its result by "
-                          "halving --dt-factor (docs: Performance)")
-    run.add_argument("--dt-factor", type=float, default=None,
-                     help="implicit step / explicit stable step (required with "
-                          "--integrator implicit)")
-    run.add_argument("--record-du", type=float, default=None,
-                     help="U between records (default dx/5000)")
-    run.add_argument("--threads", type=_threads, default="auto",
-                     help="numba threads, or 'auto' (default): measure and use the fastest")
-    run.add_argument("--out", type=Path, default=None,
-                     help="result folder (default runs/<preset>_L.._W.._P.._dx..)")
-    run.add_argument("--vtk-every", type=int, default=None, metavar="N",
-                     help="write VTK frames (block and interface, .pvd + .vtu) to OUT/vtk "
-                          "every N records")
-    run.add_argument("--stop-after-events", type=int, default=None, metavar="N",
-                     help="stop before --u-end once N stick-slip events are over")
-    run.add_argument("--checkpoint-every", type=int, default=None, metavar="STEPS",
-                     help="write a checkpoint to OUT/checkpoints every STEPS steps")
-    run.add_argument("--checkpoint-every-s", type=float, default=60.0, metavar="SECONDS",
-                     help="write a checkpoint every SECONDS of wall time (default 60; 0: "
-                          "only with --checkpoint-every, or none)")
-    run.add_argument("--resume", type=Path, default=None, metavar="DIR",
-                     help="continue the run of result folder DIR from its newest good "
-                          "checkpoint; its parameters come from the checkpoint (the other "
-                          "parameter flags are ignored) and the results go to DIR")
-    run.add_argument("--quiet", action="store_true", help="no progress bar")
-
+    run = sub.add_parser(
+        "run", help="run the 3D block simulation",
+        description="Relax the block under P_ext, then push it with the rod up to U = "
+        "--u-end; write summary.json, the time series and a plot of F_T/F_N against U. "
+        "Values are dimensionless (H = rho = E = 1). Without flags: the paper's Fig. 2(a) "
+        "case at dx = H/10. A parameter flag not given takes the preset's value.")
+    block = run.add_argument_group("block and load")
+    block.add_argument("--preset", default=None, choices=presets.PRESETS,
+                       help="named parameter set: material, law and rod speed (default "
+                            "iwashita2023, the paper's Methods values)")
+    block.add_argument("--L", type=float, default=None,
+                       help="block length L along the push (default 1)")
+    block.add_argument("--W", type=float, default=None, help="block width W (default 2)")
+    block.add_argument("--H", type=float, default=None, help="block height H (default 1)")
+    block.add_argument("--dx", type=float, default=None,
+                       help="cube side of the mesh (default 0.1 = H/10)")
+    block.add_argument("--p-ext", type=float, default=None,
+                       help="top pressure P_ext/E (default 0.006)")
+    block.add_argument("--v-rod", type=float, default=None,
+                       help="rod speed V_rod (default: the preset's)")
+    block.add_argument("--law", default=None, metavar="SPEC",
+                       help="friction law, NAME or NAME:key=value,... (default: the "
+                            "preset's velocity-weakening law, v_e = 0.025 V_rod). Laws and "
+                            "their defaults: " + "; ".join(laws.spec_help().splitlines()))
+    stages = run.add_argument_group("how far, and what to record")
+    stages.add_argument("--u-end", type=float, default=None,
+                        help=f"final rod displacement U (default {DEFAULT_U_END:g})")
+    stages.add_argument("--stop-after-events", type=int, default=None, metavar="N",
+                        help="stop before --u-end once N stick-slip events are over")
+    stages.add_argument("--snapshot-u", action=ListArg, kind=float, default=None, metavar="U",
+                        help="rod displacements at which interface snapshots are stored "
+                             "(a list: spaces or commas)")
+    stages.add_argument("--snapshot-du", type=float, default=None, metavar="DU",
+                        help="store an interface snapshot every DU of U up to --u-end")
+    stages.add_argument("--record-du", type=float, default=None,
+                        help="U between two records of the time series (default dx/5000)")
+    stages.add_argument("--vtk-every", type=int, default=None, metavar="N",
+                        help="write VTK frames (block and interface, .pvd + .vtu) to OUT/vtk "
+                             "every N records; a resumed run continues the series")
+    numerics = run.add_argument_group("time stepping")
+    numerics.add_argument("--dt", type=float, default=None,
+                          help="time step of the explicit integrator (default 0.9 x stable)")
+    numerics.add_argument("--integrator", default=None, choices=INTEGRATORS,
+                          help="'explicit' (default) or 'implicit': damping implicit, "
+                               "interface condensed, at --dt-factor x the stable step; check "
+                               "its result by halving --dt-factor (docs: Performance)")
+    numerics.add_argument("--dt-factor", type=float, default=None,
+                          help="implicit step / explicit stable step (required with "
+                               "--integrator implicit)")
+    numerics.add_argument("--threads", type=_threads, default="auto",
+                          help="numba threads, or 'auto' (default): measure and use the "
+                               "fastest; the results do not depend on it")
+    files = run.add_argument_group("result folder, checkpoints, restarts")
+    files.add_argument("--out", type=Path, default=None,
+                       help="result folder (default runs/<preset>_L.._W.._P.._dx.. with the "
+                            "other parameters that differ from the default case appended)")
+    files.add_argument("--force", action="store_true",
+                       help="overwrite the results of an earlier run in the result folder "
+                            "(without it such a folder is refused)")
+    files.add_argument("--checkpoint-every", type=int, default=None, metavar="STEPS",
+                       help="write a checkpoint to OUT/checkpoints every STEPS steps")
+    files.add_argument("--checkpoint-every-s", type=float, default=60.0, metavar="SECONDS",
+                       help="write a checkpoint every SECONDS of wall time (default 60; 0: "
+                            "only with --checkpoint-every, or none)")
+    files.add_argument("--resume", type=Path, default=None, metavar="DIR",
+                       help="continue the run of result folder DIR from its newest good "
+                            "checkpoint, into DIR. --u-end, --stop-after-events, "
+                            "--snapshot-u and --snapshot-du may extend it; any other "
+                            "parameter flag must repeat the checkpoint's value")
+    files.add_argument("--quiet", action="store_true", help="no progress display")
 
 
 def _add_bench_parser(sub) -> None:
@@ -94,19 +130,144 @@ def _threads(text: str):
     return text if text == "auto" else int(text)
 
 
-def _params_from_args(args):
+class UsageError(ValueError):
+    """A command line that cannot be carried out as given (exit status 2)."""
+
+
+def _given(args) -> dict:
+    """The parameter flags given on the command line (dest -> value)."""
+    names = ("preset",) + _PRESET_FLAGS + ("snapshot_du",) + _NUMERICS_FLAGS
+    return {k: getattr(args, k) for k in names if getattr(args, k) is not None}
+
+
+def _snapshots_every(du: float, u_end: float) -> tuple[float, ...]:
+    """``du, 2 du, ...`` up to ``u_end``: the snapshots of ``--snapshot-du``."""
+    if not du > 0:
+        raise ValueError(f"--snapshot-du = {du!r} is outside the allowed range (0, inf)")
+    return tuple(du * k for k in range(1, int(u_end / du + 1e-9) + 1))
+
+
+def _law(spec: str, v_rod: float):
+    from laws import from_spec
+    return from_spec(spec, v_rod=v_rod)
+
+
+def _law_text(law) -> str:
+    from laws import to_spec
+    try:
+        return to_spec(law)
+    except ValueError:  # per-node parameters have no spec
+        return str(law.describe())
+
+
+def _params_from_args(given: dict):
+    """:class:`skfric.params.SimulationParams` of a new run from the given flags; the
+    others take the preset's values."""
     from .params import Numerics
-    law = None
-    if args.law is not None:
-        from laws import from_spec
-        v_rod = args.v_rod if args.v_rod is not None else presets.preset(args.preset).loading.v_rod
-        law = from_spec(args.law, v_rod=v_rod)
-    return presets.preset(args.preset, L=args.L, W=args.W, H=args.H, dx=args.dx,
-                          p_ext=args.p_ext, v_rod=args.v_rod, law=law, u_end=args.u_end,
-                          numerics=Numerics(dt=args.dt, record_du=args.record_du,
-                                            integrator=args.integrator,
-                                            dt_factor=args.dt_factor),
-                          snapshot_u=args.snapshot_u, stop_after_events=args.stop_after_events)
+    name = given.get("preset", "iwashita2023")
+    kwargs = {k: given[k] for k in _PRESET_FLAGS if k in given}
+    kwargs.setdefault("u_end", DEFAULT_U_END)
+    if "law" in kwargs:
+        v_rod = kwargs.get("v_rod") or presets.preset(name).loading.v_rod
+        kwargs["law"] = _law(kwargs["law"], v_rod)
+    if "snapshot_du" in given:
+        kwargs["snapshot_u"] = (tuple(kwargs.get("snapshot_u", ()))
+                                + _snapshots_every(given["snapshot_du"], kwargs["u_end"]))
+    numerics = Numerics(**{k: given[k] for k in _NUMERICS_FLAGS if k in given})
+    return presets.preset(name, numerics=numerics, **kwargs)
+
+
+def _default_out(params, given: dict) -> Path:
+    """``runs/<preset>_L.._W.._P.._dx..`` and, appended, every other parameter flag that
+    sets something other than the default case's value."""
+    g, load, num = params.geometry, params.loading, params.numerics
+    name = (f"{given.get('preset', 'iwashita2023')}_L{g.L:g}_W{g.W:g}_P{load.p_ext:g}"
+            f"_dx{g.dx:g}")
+    default = presets.preset(given.get("preset", "iwashita2023"))
+    if g.H != default.geometry.H:
+        name += f"_H{g.H:g}"
+    if load.v_rod != default.loading.v_rod:
+        name += f"_V{load.v_rod:g}"
+    if "law" in given:
+        spec = given["law"].strip()
+        tag = "".join(c if c.isalnum() or c in "._" else "-" for c in spec.replace("=", ""))
+        if len(tag) > 40:  # a long spec: its name and a short hash of the whole text
+            tag = (tag.split("-", 1)[0] + "-"
+                   + hashlib.sha256(spec.encode()).hexdigest()[:8])
+        name += f"_law-{tag}"
+    if num.integrator != "explicit":
+        name += f"_{num.integrator}{num.dt_factor:g}"
+    if num.dt is not None:
+        name += f"_dt{num.dt:g}"
+    if num.record_du is not None:
+        name += f"_rec{num.record_du:g}"
+    return Path("runs") / name
+
+
+def _claim_out(out: Path, force: bool) -> None:
+    """Refuse a result folder that holds an earlier run, unless ``force``; with ``force``
+    remove that run's files (only those skfric writes)."""
+    earlier = [out / f for f in _RESULT_FILES + _RESULT_FOLDERS if (out / f).exists()]
+    if not earlier:
+        return
+    if not force:
+        try:
+            status = json.loads((out / "summary.json").read_text())["status"]
+        except (OSError, ValueError, KeyError):
+            status = "unfinished"
+        raise UsageError(
+            f"--out {out} holds the results of an earlier run (status: {status}); continue "
+            f"or extend it with 'skfric run --resume {out} [--u-end U]', choose another "
+            "--out, or overwrite it with --force")
+    for path in earlier:
+        if path.is_dir():
+            shutil.rmtree(path)
+        else:
+            path.unlink()
+
+
+def _resume_params(args, given: dict, stored):
+    """The parameters of a resumed run: the checkpoint's, extended by the extendable flags.
+
+    Raises
+    ------
+    UsageError
+        Naming every other flag whose value differs from the checkpoint's.
+    """
+    g, load, num = stored.geometry, stored.loading, stored.numerics
+    stored_value = {"L": g.L, "W": g.W, "H": g.H, "dx": g.dx, "p_ext": load.p_ext,
+                    "v_rod": load.v_rod, "dt": num.dt, "record_du": num.record_du,
+                    "integrator": num.integrator, "dt_factor": num.dt_factor}
+    differ = []
+    for key, value in given.items():
+        if key in _EXTENDABLE_FLAGS:
+            continue
+        flag = "--" + key.replace("_", "-")
+        if key == "law":
+            same = _law(value, load.v_rod).describe() == stored.law.describe()
+            have = _law_text(stored.law)
+        elif key == "preset":
+            same = presets.preset(value).material == stored.material
+            have = f"material {stored.material}"
+        else:
+            same = value == stored_value[key]
+            have = stored_value[key]
+        if not same:
+            differ.append(f"{flag} {value} (the checkpoint's: {have})")
+    if args.out is not None and args.out.resolve() != args.resume.resolve():
+        differ.append(f"--out {args.out} (a resumed run writes into --resume {args.resume})")
+    if differ:
+        raise UsageError("a resumed run keeps its checkpoint's parameters; these flags differ "
+                         "from them: " + "; ".join(differ) + ". Only --u-end, "
+                         "--stop-after-events, --snapshot-u and --snapshot-du may change")
+    changes = {k: given[k] for k in ("u_end", "stop_after_events") if k in given}
+    u_end = changes.get("u_end", stored.u_end)
+    snapshots = tuple(given.get("snapshot_u", ()))
+    if "snapshot_du" in given:
+        snapshots += _snapshots_every(given["snapshot_du"], u_end)
+    if snapshots:
+        changes["snapshot_u"] = tuple(sorted(set(stored.snapshot_u) | set(snapshots)))
+    return stored.replace(**changes) if changes else stored
 
 
 def _checkpointer(args, out: Path):
@@ -117,29 +278,43 @@ def _checkpointer(args, out: Path):
     return Checkpointer(out / "checkpoints", every_steps=args.checkpoint_every, every_s=every_s)
 
 
+def _title(params) -> str:
+    g = params.geometry
+    return (f"L/H={g.L / g.H:g}, W/H={g.W / g.H:g}, P_ext/E={params.loading.p_ext:g}, "
+            f"dx={g.dx:g}")
+
+
+def _set_up(args):
+    """The simulation and its result folder, new or resumed from ``--resume``."""
+    from .checkpoint import CheckpointError, latest
+    from .simulation import Simulation
+    given = _given(args)
+    if args.resume is None:
+        params = _params_from_args(given)
+        out = args.out or _default_out(params, given)
+        _claim_out(out, args.force)
+        return Simulation(params), out
+    out = args.resume
+    folder = out / "checkpoints" if (out / "checkpoints").is_dir() else out
+    try:
+        data = latest(folder)
+        if data is None:
+            raise CheckpointError(f"no checkpoint in {folder} to resume from")
+        params = _resume_params(args, given, data["params"])
+        sim = Simulation.resume(out, params)
+    except CheckpointError as err:
+        raise UsageError(str(err)) from None
+    print(f"skfric run: resuming {out} from {sim.resumed_from.name} at step "
+          f"{sim.loop.steps}, U = {sim.loop.rod_displacement:.6g}", flush=True)
+    return sim, out
+
+
 def _run(args) -> int:
-    from .checkpoint import CheckpointError
     from .figures import plot_ratio
-    from .simulation import Simulation, SimulationError
+    from .simulation import SimulationError
     t0 = time.perf_counter()
-    if args.resume is not None:
-        out = args.resume
-        try:
-            sim = Simulation.resume(out)
-        except CheckpointError as err:
-            print(f"skfric run: error: {err}", file=sys.stderr)
-            return 2
-        params = sim.params
-        g = params.geometry
-        title = f"L/H={g.L / g.H:g}, W/H={g.W / g.H:g}, P_ext/E={params.loading.p_ext:g}"
-        print(f"skfric run: resuming {out} from {sim.resumed_from.name} at step "
-              f"{sim.loop.steps}, U = {sim.loop.rod_displacement:.6g}", flush=True)
-    else:
-        params = _params_from_args(args)
-        out = args.out or Path("runs") / (f"{args.preset}_L{args.L:g}_W{args.W:g}"
-                                          f"_P{args.p_ext:g}_dx{args.dx:g}")
-        title = f"L/H={args.L:g}, W/H={args.W:g}, P_ext/E={args.p_ext:g}, dx={args.dx:g}"
-        sim = Simulation(params)
+    sim, out = _set_up(args)
+    params = sim.params
     scheme = ("" if params.numerics.integrator == "explicit"
               else f", implicit at {params.numerics.dt_factor:g}x")
     print(f"skfric run: {sim.block.n_dofs} DOFs, {sim.block.bottom_nodes.size} contact nodes, "
@@ -160,7 +335,7 @@ def _run(args) -> int:
         print(f"error: {err}; partial results in {out}", file=sys.stderr)
         plot_ratio(err.result, out / "ratio_vs_U.png")
         return 1
-    plot_ratio(result, out / "ratio_vs_U.png", title=title)
+    plot_ratio(result, out / "ratio_vs_U.png", title=_title(params))
     s = result.summary
     mu_m = ", ".join(f"{m:.4f}" for m in s["mu_m"]) or "none (no slip event yet)"
     print(f"mu_M per cycle: {mu_m}")
@@ -172,7 +347,10 @@ def _run(args) -> int:
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="skfric", description=__doc__)
+    parser = argparse.ArgumentParser(
+        prog="skfric", description="Frictional sliding of a 3D viscoelastic block on a rigid "
+        "substrate (FEM): run the block, sweep cases, the 1D theory, the paper's figures.")
+    parser.add_argument("--version", action="version", version=f"skfric {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
     _add_run_parser(sub)
     _add_bench_parser(sub)

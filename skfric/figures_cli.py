@@ -29,6 +29,7 @@ import sys
 from pathlib import Path
 
 from . import events as ev
+from .arglist import ListArg
 from . import figures as F
 from .results import Result
 
@@ -44,24 +45,29 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         description="Build every figure of the paper that the stored runs allow (Figs. 2-5, "
                     "Supplementary Figs. S1-S3), with the theory lines; see docs "
                     "'Reproducing the paper'.")
-    p.add_argument("--from", dest="source", type=Path, required=True,
-                   help="a result folder or a folder of result folders (searched recursively)")
-    p.add_argument("--out", type=Path, required=True, help="folder for the figures")
-    p.add_argument("--formats", nargs="+", default=list(F.FORMATS),
-                   help="file formats (default: png pdf)")
-    p.add_argument("--alpha-a", type=float, default=F.ALPHA_A,
-                   help="alpha_A of the large-L theory lines (default 0.2)")
-    p.add_argument("--alpha-b", type=float, default=F.ALPHA_B,
-                   help="alpha_B of the large-W theory lines (default 0.2)")
-    p.add_argument("--drop", type=float, default=None,
-                   help="smallest F_T/F_N fall that makes an event (default: the run's)")
-    p.add_argument("--pyvista", action="store_true",
-                   help="also render the interface maps with pyvista (off-screen)")
-    p.add_argument("--animate", action="store_true",
-                   help="with --pyvista: an animated GIF of the interface per run")
-    p.add_argument("--animate-every", type=int, default=None,
-                   help="use every N-th snapshot in the animation (default: at most "
-                        f"{MAX_FRAMES} frames)")
+    io = p.add_argument_group("input and output")
+    io.add_argument("--from", dest="source", type=Path, required=True,
+                    help="a result folder, a sweep folder, or a folder of result folders "
+                         "(searched recursively)")
+    io.add_argument("--out", type=Path, required=True, help="folder for the figures")
+    io.add_argument("--formats", action=ListArg, kind=str, default=list(F.FORMATS),
+                    help="file formats among png, pdf, svg, a list: spaces or commas "
+                         "(default: png pdf)")
+    theory = p.add_argument_group("theory lines and event analysis")
+    theory.add_argument("--alpha-a", type=float, default=F.ALPHA_A,
+                        help=f"alpha_A of the large-L theory lines (default {F.ALPHA_A:g})")
+    theory.add_argument("--alpha-b", type=float, default=F.ALPHA_B,
+                        help=f"alpha_B of the large-W theory lines (default {F.ALPHA_B:g})")
+    theory.add_argument("--drop", type=float, default=None,
+                        help="smallest F_T/F_N fall that makes an event (default: the run's)")
+    render = p.add_argument_group("pyvista renderings")
+    render.add_argument("--pyvista", action="store_true",
+                        help="also render the interface maps with pyvista (off-screen)")
+    render.add_argument("--animate", action="store_true",
+                        help="with --pyvista: an animated GIF of the interface per run")
+    render.add_argument("--animate-every", type=int, default=None, metavar="N",
+                        help="use every N-th snapshot in the animation (default: at most "
+                             f"{MAX_FRAMES} frames)")
     return p
 
 

@@ -180,12 +180,13 @@ class ContactLoop:
         return done
 
     def relax(self, v_tol: float, t_max: float, chunk: int = 200,
-              on_chunk=None) -> float:
+              on_chunk=None, on_progress=None) -> float:
         """Apply the load with the rod free and step until the block is at rest.
 
         Rest means every nodal speed below ``v_tol``. The rod then starts from the relaxed
         positions of its nodes (``U = 0``), and the energy accumulators are reset.
-        ``on_chunk(seconds, steps)``, if given, is called after every chunk of steps.
+        ``on_chunk(seconds, steps)``, if given, is called after every chunk of steps, and
+        ``on_progress(t, max_speed)`` with the relaxation time and the largest nodal speed.
 
         Returns
         -------
@@ -206,11 +207,14 @@ class ContactLoop:
             t += done * self.dt
             if done < chunk or not np.all(np.isfinite(self.v)):
                 raise RuntimeError(f"relaxation blew up at t = {t:g} (dt = {self.dt:g})")
-            if np.max(np.abs(self.v)) < v_tol:
+            max_speed = float(np.max(np.abs(self.v)))
+            if on_progress is not None:
+                on_progress(t, max_speed)
+            if max_speed < v_tol:
                 break
             if t >= t_max:
                 raise RuntimeError(
-                    f"relaxation did not reach rest (max speed {np.max(np.abs(self.v)):.3g} > "
+                    f"relaxation did not reach rest (max speed {max_speed:.3g} > "
                     f"{v_tol:.3g}) within relax_t_max = {t_max:g}; raise relax_t_max")
         self.rod_u0 = self.u[self.rod_dofs].copy()
         self.energy[:] = 0.0

@@ -17,6 +17,7 @@ from .loop import ContactLoop, stable_dt
 from .mesh import build_mesh, pressure_load
 from .params import SimulationParams
 from .presets import VE_OVER_VROD
+from .progress import Progress
 from . import checkpoint, events
 from .record import COLUMN, DropTracker, Recorder, peaks_before_drops
 from .results import Result, versions
@@ -133,7 +134,9 @@ class Simulation:
         out : path or None
             Result folder to write (also on failure, with what was recorded).
         progress : bool
-            Show a progress bar with U and F_T/F_N.
+            Show the progress of the relaxation (its time and the largest nodal speed) and
+            of the loading (U and F_T/F_N) on standard error: a bar on a terminal, a line
+            every few seconds otherwise (see :mod:`skfric.progress`).
         drop : float
             Smallest fall of F_T/F_N that counts as a slip event for ``mu_m`` (and for
             ``params.stop_after_events``).
@@ -160,12 +163,20 @@ class Simulation:
         tuner = ThreadTuner(threads)
         fresh = self._stage is None
         if fresh:
+            v_tol = p.numerics.relax_v_tol * p.loading.v_rod
+            relax_bar = Progress("relaxation t", enabled=progress)
+
+            def show(t, max_speed):
+                relax_bar.update(t, f"max speed {max_speed / v_tol:.3g} x the rest "
+                                    f"threshold {v_tol:.3g}")
             try:
-                relax_t = loop.relax(p.numerics.relax_v_tol * p.loading.v_rod,
-                                     p.numerics.relax_t_max, on_chunk=tuner.measured)
+                relax_t = loop.relax(v_tol, p.numerics.relax_t_max, on_chunk=tuner.measured,
+                                     on_progress=show)
             except BaseException:
                 tuner.restore()
                 raise
+            finally:
+                relax_bar.close()
             rec.record(loop)
             self._stage = {"relax_time": relax_t,
                            "relax_wall_s": time.perf_counter() - self._wall_start,
@@ -178,8 +189,8 @@ class Simulation:
         # a checkpoint is written after the snapshots due at its record were taken
         pending = sorted(u for u in p.snapshot_u if fresh or u > loop.rod_displacement)
         n = self.steps_per_record
-        bar = _progress_bar(p.u_end, progress)
-        bar.update(min(loop.rod_displacement, p.u_end))
+        bar = Progress("U", total=p.u_end, enabled=progress)
+        bar.update(loop.rod_displacement)
         status, message = "completed", ""
         try:
             with interrupt_on_sigterm():
@@ -208,8 +219,7 @@ class Simulation:
                         observer(self)
                     if checkpointer is not None:
                         checkpointer(self)
-                    bar.update(min(loop.rod_displacement, p.u_end) - bar.n)
-                    bar.set_postfix_str(f"F_T/F_N={row[COLUMN['ratio']]:.4f}", refresh=False)
+                    bar.update(loop.rod_displacement, f"F_T/F_N={row[COLUMN['ratio']]:.4f}")
                 if status == "completed" and checkpointer is not None:
                     checkpointer.write(self)
         except KeyboardInterrupt:  # Ctrl-C or SIGTERM: keep the record
@@ -290,24 +300,3 @@ def interrupt_on_sigterm():
 def run(params: SimulationParams, out=None, progress: bool = False, **kwargs) -> Result:
     """Set up and run a simulation; see :meth:`Simulation.run`."""
     return Simulation(params).run(out=out, progress=progress, **kwargs)
-
-
-class _NoBar:
-    n = 0.0
-
-    def update(self, _):
-        pass
-
-    def set_postfix_str(self, *_, **__):
-        pass
-
-    def close(self):
-        pass
-
-
-def _progress_bar(total: float, enabled: bool):
-    if not enabled:
-        return _NoBar()
-    from tqdm import tqdm
-    return tqdm(total=total, unit="H", desc="U", bar_format="{l_bar}{bar}| U={n:.5f}/{total:.4g}"
-                " [{elapsed}<{remaining}{postfix}]")

@@ -226,6 +226,15 @@ class VTKWriter:
     block_every : int or None
         Write the block only every ``block_every``-th frame (None: every frame).
 
+    Notes
+    -----
+    The frames follow the run's record count, which a checkpoint restores, so a resumed run
+    (``Simulation.resume``) continues the series of the run it resumes: its frames keep
+    their numbers and times, the frames that run wrote after its checkpoint are kept (the
+    resumed run repeats those records exactly) and new frames are numbered on. A new run
+    instead starts the series afresh and removes an earlier series in ``folder``, so no
+    orphan frames remain.
+
     Examples
     --------
     >>> sim = Simulation(params)                                     # doctest: +SKIP
@@ -247,21 +256,41 @@ class VTKWriter:
         self.block_every = 1 if block_every is None else int(block_every)
         self.write_block = bool(block)
         self.write_interface = bool(interface)
-        self.calls = 0
         self.frames = 0
         self._geometry = None
         self._entries: dict[str, list] = {"block": [], "interface": []}
         self._index: list[str] = []
+        self._t_written = -math.inf  # time of the newest frame already in the series
 
     def __call__(self, sim) -> None:
-        self.calls += 1
-        if (self.calls - 1) % self.every:
-            return
         if self._geometry is None:
-            self.folder.mkdir(parents=True, exist_ok=True)
-            self._geometry = _Frames(sim.block, sim.params.material)
-        loop = sim.loop
-        self.write(loop, sim.recorder.slip_threshold)
+            self._start(sim)
+        # the loading stage's record count (a checkpoint restores it) sets the cadence
+        record = len(sim.recorder.rows) - 1
+        if (record - 1) % self.every or sim.loop.t <= self._t_written:
+            return
+        self.write(sim.loop, sim.recorder.slip_threshold)
+
+    def _start(self, sim) -> None:
+        """Continue the series of a resumed run, or start a new one."""
+        self.folder.mkdir(parents=True, exist_ok=True)
+        self._geometry = _Frames(sim.block, sim.params.material)
+        if sim.resumed_from is not None and (self.folder / "frames.csv").exists():
+            index = read_index(self.folder)
+            for k, t in enumerate(index["t"].tolist()):
+                names = {s: index[s][k] for s in ("block", "interface") if index[s][k]}
+                for series, name in names.items():
+                    self._entries[series].append((t, name))
+                self._index.append(f"{index['frame'][k]},{t!r},{float(index['U'][k])!r},"
+                                   f"{names.get('block', '')},{names.get('interface', '')}")
+            if index["frame"].size:
+                self.frames = int(index["frame"].max()) + 1
+                self._t_written = float(index["t"].max())
+            return
+        for pattern in ("frames.csv", "block.pvd", "interface.pvd", "block_*.vtu",
+                        "interface_*.vtu"):
+            for old in self.folder.glob(pattern):
+                old.unlink()
 
     def write(self, loop, slip_threshold: float) -> None:
         """Write one frame of ``loop``'s current state (and update the collections)."""
@@ -280,11 +309,14 @@ class VTKWriter:
         for series, name in names.items():
             self._entries[series].append((loop.t, name))
             write_pvd(self.folder / f"{series}.pvd", self._entries[series])
-        self._index.append(f"{k},{loop.t!r},{loop.rod_displacement!r},"
+        self._index.append(f"{k},{float(loop.t)!r},{float(loop.rod_displacement)!r},"
                            f"{names.get('block', '')},{names.get('interface', '')}")
-        (self.folder / "frames.csv").write_text("frame,t,U,block,interface\n"
-                                                + "\n".join(self._index) + "\n")
+        index = self.folder / "frames.csv"
+        tmp = index.with_name(index.name + ".tmp")  # a killed run leaves the old or new index
+        tmp.write_text("frame,t,U,block,interface\n" + "\n".join(self._index) + "\n")
+        tmp.replace(index)
         self.frames += 1
+        self._t_written = float(loop.t)
 
 
 class _State:

@@ -217,8 +217,9 @@ def test_theory_command_otsuki_columns(capsys):
     assert "A_c limit" in text and "force bal." in text
 
 
-@pytest.mark.parametrize("argv, match", [(["--alpha", "0"], "alpha"),
-                                         (["--alpha", "-1"], "alpha"),
+@pytest.mark.parametrize("argv, match", [(["--alpha-a", "0"], "--alpha-a"),
+                                         (["--alpha-b", "-1"], "--alpha-b"),
+                                         (["--alpha-2013", "nan"], "--alpha-2013"),
                                          (["--p-ext", "-0.01"], "p_ext"),
                                          (["--L", "0"], "L")])
 def test_theory_command_bad_values(argv, match):

@@ -76,3 +76,171 @@ def test_run_vtk_every_writes_pvd_collections(tmp_path):
         assert len(reader.time_values) >= 2
     frame = pv.read(str(out / "vtk" / "interface_00000.vtu"))
     assert {"p", "sigma_fric", "slip"} <= set(frame.array_names)
+
+
+# ------------------------------------------------------------------ restarts and folders
+_TINY = ["--L", "0.2", "--W", "0.2", "--p-ext", "0.01", "--record-du", "2e-6", "--quiet",
+         "--threads", "1"]
+
+
+def _exit_code(argv, capsys) -> tuple[int, str]:
+    """Exit status of ``skfric argv`` and what it wrote to stderr."""
+    try:
+        code = main(argv)
+    except SystemExit as exc:
+        code = exc.code
+    return code, capsys.readouterr().err
+
+
+def test_resume_extends_the_run_by_u_end_and_snapshot_u(tmp_path):
+    """Catches a resume that ignores --u-end/--snapshot-u (it once took every parameter from
+    the checkpoint and silently ran nothing further)."""
+    out = tmp_path / "run"
+    assert main(["run", *_TINY, "--u-end", "2e-5", "--out", str(out)]) == 0
+    steps = json.loads((out / "summary.json").read_text())["steps"]
+    assert main(["run", "--resume", str(out), "--u-end", "4e-5", "--snapshot-u", "3e-5",
+                 "--quiet", "--threads", "1"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["params"]["u_end"] == 4e-5
+    assert summary["params"]["snapshot_u"] == [3e-5]
+    assert summary["steps"] > 1.8 * steps
+    result = Result.load(out)
+    assert result.series["U"][-1] >= 4e-5
+    assert result.interface["U"].tolist() == [pytest.approx(3e-5, abs=2e-6)]
+
+
+def test_resume_refuses_a_changed_parameter_flag_and_names_it(tmp_path, capsys):
+    """Catches a resume that ignores a flag it cannot honour (a different P_ext, law or dx
+    would silently continue the checkpoint's run)."""
+    out = tmp_path / "run"
+    assert main(["run", *_TINY, "--u-end", "1e-5", "--out", str(out)]) == 0
+    for flag, value in (("--p-ext", "0.02"), ("--law", "coulomb"), ("--dx", "0.05"),
+                        ("--integrator", "implicit")):
+        code, err = _exit_code(["run", "--resume", str(out), flag, value, "--quiet"], capsys)
+        assert code == 2 and flag in err and "checkpoint" in err, (flag, err)
+    # the same values as the checkpoint's are accepted
+    assert main(["run", "--resume", str(out), "--p-ext", "0.01", "--L", "0.2", "--quiet",
+                 "--threads", "1", "--u-end", "1.2e-5"]) == 0
+
+
+def _vtk_files(folder):
+    return {p.name: p.stat().st_mtime_ns for p in sorted(folder.glob("*.vtu"))}
+
+
+def test_resumed_vtk_series_continues_without_lost_or_overwritten_frames(tmp_path):
+    """Catches a resumed run that numbers its VTK frames from 0 again: it overwrote the
+    earlier frames, left orphans and a .pvd listing only its own frames."""
+    whole, part = tmp_path / "whole", tmp_path / "part"
+    vtk = ["--vtk-every", "3", "--checkpoint-every", "600"]
+    assert main(["run", *_TINY, *vtk, "--u-end", "4e-5", "--out", str(whole)]) == 0
+    assert main(["run", *_TINY, *vtk, "--u-end", "3e-5", "--out", str(part)]) == 0
+    # as if killed: drop the newest checkpoint, so frames exist past the one resumed from
+    newest = sorted((part / "checkpoints").glob("ckpt-*.npz"))[-1]
+    newest.unlink()
+    before = _vtk_files(part / "vtk")
+    assert main(["run", "--resume", str(part), "--u-end", "4e-5", "--quiet", "--threads",
+                 "1", *vtk]) == 0
+    after = _vtk_files(part / "vtk")
+    assert list(after) == list(_vtk_files(whole / "vtk"))  # same frames, no orphans
+    assert all(after[name] == mtime for name, mtime in before.items())  # none rewritten
+    for name in ("frames.csv", "block.pvd", "interface.pvd"):
+        assert (part / "vtk" / name).read_text() == (whole / "vtk" / name).read_text()
+
+
+def test_default_folder_names_the_law_and_integrator_and_is_never_overwritten(
+        tmp_path, monkeypatch, capsys):
+    """Catches a default --out that leaves the law out (``--law coulomb`` wrote into the
+    default run's folder) and a second run that overwrote a finished one."""
+    monkeypatch.chdir(tmp_path)
+    assert main(["run", *_TINY, "--u-end", "1e-5", "--checkpoint-every", "100"]) == 0
+    assert main(["run", *_TINY, "--u-end", "1e-5", "--law", "coulomb"]) == 0
+    folders = sorted(p.name for p in (tmp_path / "runs").iterdir())
+    assert len(folders) == 2 and any("law-coulomb" in f for f in folders)
+    first = tmp_path / "runs" / min(folders, key=len)
+    stamp = (first / "summary.json").stat().st_mtime_ns
+    code, err = _exit_code(["run", *_TINY, "--u-end", "1e-5"], capsys)
+    assert code == 2 and "--force" in err and "--resume" in err
+    assert (first / "summary.json").stat().st_mtime_ns == stamp
+    assert main(["run", *_TINY, "--u-end", "1e-5", "--force"]) == 0
+    # only the new run's final checkpoint: none of the old run's is left for a --resume
+    steps = json.loads((first / "summary.json").read_text())["steps"]
+    assert [p.name for p in (first / "checkpoints").iterdir()] == [f"ckpt-{steps:012d}.npz"]
+    from skfric.cli import _default_out, _params_from_args
+    given = {"integrator": "implicit", "dt_factor": 50.0}
+    assert "implicit50" in _default_out(_params_from_args(given), given).name
+
+
+# ------------------------------------------------------------------ conventions
+def test_list_flags_take_spaces_and_commas_alike(capsys):
+    """Catches list flags that parse only one of the two forms (``--p-ext 0.004,0.012`` was
+    a usage error for ``skfric theory``)."""
+    from skfric.analysis import theory_cli
+    outputs = []
+    for argv in (["0.004", "0.012"], ["0.004,0.012"], ["0.004,", "0.012"]):
+        assert main(["theory", "--p-ext", *argv, "--json"]) == 0
+        outputs.append([r["p_ext"] for r in json.loads(capsys.readouterr().out)])
+    assert outputs == [[0.004, 0.012]] * 3
+    assert theory_cli  # the subcommand's module
+    code, err = _exit_code(["theory", "--p-ext", "0.004,x"], capsys)
+    assert code == 2 and "--p-ext" in err
+
+
+def _subcommands():
+    import argparse
+    from skfric import cli
+    parser = argparse.ArgumentParser()
+    sub = parser.add_subparsers()
+    for add in (cli._add_run_parser, cli._add_bench_parser):
+        add(sub)
+    from skfric import figures_cli, sweep_cli
+    from skfric.analysis import theory_cli
+    for module in (theory_cli, figures_cli, sweep_cli):
+        module.add_parser(sub)
+    return sub.choices
+
+
+def test_every_flag_has_help_and_no_development_wording():
+    """Catches flags without help text, and help that talks about the project's own history
+    ("issue 7", "later issues") instead of the physics."""
+    import re
+    for name, parser in _subcommands().items():
+        for action in parser._actions:
+            if action.option_strings and action.dest != "help":
+                assert action.help, f"skfric {name} {action.option_strings[0]} has no help"
+        text = parser.format_help()
+        assert not re.search(r"\bissues?\b|prototype|\bTODO\b", text), (name, text)
+
+
+def test_same_thing_same_flag_across_subcommands():
+    """Catches one setting spelt two ways (``--n-events`` in ``theory`` for what ``run``
+    calls ``--stop-after-events``; ``--alpha`` beside ``--alpha-a/--alpha-b``)."""
+    flags = {name: {s for a in p._actions for s in a.option_strings}
+             for name, p in _subcommands().items()}
+    assert "--stop-after-events" in flags["theory"] and "--n-events" not in flags["theory"]
+    assert {"--alpha-a", "--alpha-b"} <= flags["theory"] & flags["figures"]
+    assert "--alpha" not in flags["theory"]
+    for name in ("run", "sweep"):
+        assert {"--snapshot-du", "--stop-after-events", "--u-end"} <= flags[name]
+
+
+def test_version_flag(capsys):
+    """Catches a missing ``skfric --version``."""
+    import skfric
+    with pytest.raises(SystemExit) as exc:
+        main(["--version"])
+    assert exc.value.code == 0
+    assert capsys.readouterr().out.strip() == f"skfric {skfric.__version__}"
+
+
+def test_progress_off_a_terminal_is_a_few_lines_for_relaxation_and_loading(capsys):
+    """Catches a progress bar that writes carriage-return updates into a log (megabytes for
+    the default run) and a relaxation that shows no progress at all."""
+    from skfric import Simulation, preset
+    sim = Simulation(preset(L=0.2, W=0.2, p_ext=0.01, u_end=4e-5))
+    sim.run(progress=True, threads=1)
+    err = capsys.readouterr().err
+    assert "\r" not in err
+    lines = err.splitlines()
+    assert any(line.startswith("relaxation t") for line in lines)
+    assert any(line.startswith("U: ") for line in lines)
+    assert len(lines) <= 6  # a second or two of run: a first and a last line per stage

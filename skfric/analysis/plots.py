@@ -50,7 +50,8 @@ def _save(fig, path):
     return fig
 
 
-def theory_figure(path=None, *, alpha: float = 0.2, sizes=SIZES, p_range=P_RANGE,
+def theory_figure(path=None, *, alpha_a: float = large_l.ALPHA_A,
+                  alpha_b: float = large_w.ALPHA_B, sizes=SIZES, p_range=P_RANGE,
                   params: ModelParams = PAPER, sim_points=None) -> Figure:
     """Figs. 2(b,c) and 3(c,d) theory lines: 2 x 2 panels.
 
@@ -58,8 +59,10 @@ def theory_figure(path=None, *, alpha: float = 0.2, sizes=SIZES, p_range=P_RANGE
     ----------
     path : str or Path or None
         Where to save (PNG/PDF/SVG by suffix); None only returns the figure.
-    alpha : float
-        ``alpha_A = alpha_B`` (the paper uses 0.2 for both).
+    alpha_a : float
+        ``alpha_A`` of the large-L lines (the paper's 0.2).
+    alpha_b : float
+        ``alpha_B`` of the large-W lines (the paper's 0.2).
     sizes : sequence of float
         ``L/H`` values for the left panels and ``W/H`` for the right ones (times ``H``).
     p_range : (float, float)
@@ -74,6 +77,7 @@ def theory_figure(path=None, *, alpha: float = 0.2, sizes=SIZES, p_range=P_RANGE
              ("large-w", "W/H = {:g}", "large-W model, L/H = 1", "2(c)", "3(d)"))
     for col, (model, fmt, title, fig_mu, fig_area) in enumerate(specs):
         mod = _MODULES[model]
+        alpha = alpha_a if model == "large-l" else alpha_b
         ax = axes[0, col]
         _lines(ax, mod, "mu_m", sizes, alpha, params, p, "-", fmt)
         _friction_guides(ax, params)
@@ -95,7 +99,8 @@ def theory_figure(path=None, *, alpha: float = 0.2, sizes=SIZES, p_range=P_RANGE
                 pts = np.asarray(pts, dtype=float)
                 axes[0, col].plot(pts[:, 0], pts[:, 1], "o", color=f"C{k}", ms=4, mfc="none")
                 axes[1, col].plot(pts[:, 0], pts[:, 2], "o", color=f"C{k}", ms=4, mfc="none")
-    fig.suptitle(rf"Simplified-model theory, $\alpha_A = \alpha_B = {alpha:g}$ (eqs. 4, 6, 11)"
+    fig.suptitle(rf"Simplified-model theory, $\alpha_A = {alpha_a:g}$, $\alpha_B = {alpha_b:g}$"
+                 " (eqs. 4, 6, 11)"
                  + (" -- circles: 1D simulations" if sim_points else ""), fontsize=10)
     return _save(fig, path)
 

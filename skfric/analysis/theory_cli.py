@@ -20,12 +20,13 @@ import time
 
 import numpy as np
 
+from ..arglist import ListArg
 from . import large_l, large_w, otsuki2013
 from .common import CORRECTED, PAPER
 
 _MODULES = {"large-l": large_l, "large-w": large_w, "otsuki2013": otsuki2013}
-_DEFAULT_ALPHA = {"large-l": large_l.ALPHA_A, "large-w": large_w.ALPHA_B,
-                  "otsuki2013": otsuki2013.ALPHA}
+#: The flag (``args`` attribute) holding each model's thickness parameter.
+_ALPHA_FLAG = {"large-l": "alpha_a", "large-w": "alpha_b", "otsuki2013": "alpha_2013"}
 _PARAMS = {"iwashita2023": PAPER, "iwashita2023-corrected": CORRECTED}
 
 
@@ -38,32 +39,43 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         "form) and the printed small-area asymptotics. large-l: eqs. (4)-(7); large-w: eqs. "
         "(11)-(13); otsuki2013: Supplementary Note 3. Dimensionless (H = rho = E = 1). "
         "With --simulate, also the 1D simulator of the model.")
-    p.add_argument("--model", choices=tuple(_MODULES), default="large-l",
-                   help="which simplified model (default large-l)")
-    p.add_argument("--L", type=float, default=4.0,
-                   help="block length L/H (large-l, otsuki2013; default 4)")
-    p.add_argument("--W", type=float, default=4.0,
-                   help="block width W/H (large-w; default 4)")
-    p.add_argument("--p-ext", type=float, nargs="+", default=[0.012],
-                   help="external pressure(s) P_ext/E (default 0.012)")
-    p.add_argument("--alpha", type=float, default=None,
-                   help="thickness parameter (default: 0.2 for large-l/large-w, 0.05 for "
-                        "otsuki2013, the paper's values)")
-    p.add_argument("--preset", choices=tuple(_PARAMS), default="iwashita2023",
-                   help="material/friction parameters (default: the paper's)")
-    p.add_argument("--json", action="store_true", help="print JSON instead of a table")
-    p.add_argument("--simulate", action="store_true",
-                   help="also run the 1D simulator (first cycle) and print it side by side")
-    p.add_argument("--dx", type=float, default=1.0 / 40.0,
-                   help="1D element length for --simulate (default 1/40)")
-    p.add_argument("--n-events", type=int, default=1,
-                   help="bulk slips to simulate with --simulate (default 1)")
-    p.add_argument("--plot", default=None,
-                   help="write a figure of the model's curves (PNG/PDF/SVG) to this path")
-    p.add_argument("--paper-figure", default=None,
-                   help="write the theory lines of the paper's Figs. 2(b,c) and 3(c,d) "
-                        "(large-L and large-W models, L/H and W/H in 1, 2, 4, 8; alpha from "
-                        "--alpha, default 0.2) to this path")
+    model = p.add_argument_group("model")
+    model.add_argument("--model", choices=tuple(_MODULES), default="large-l",
+                       help="which simplified model (default large-l)")
+    model.add_argument("--L", type=float, default=4.0,
+                       help="block length L/H (large-l, otsuki2013; default 4)")
+    model.add_argument("--W", type=float, default=4.0,
+                       help="block width W/H (large-w; default 4)")
+    model.add_argument("--p-ext", action=ListArg, kind=float, default=[0.012],
+                       help="external pressure(s) P_ext/E, a list: spaces or commas "
+                            "(default 0.012)")
+    model.add_argument("--alpha-a", type=float, default=large_l.ALPHA_A,
+                       help=f"alpha_A of the large-L model (default {large_l.ALPHA_A:g}, the "
+                            "paper's)")
+    model.add_argument("--alpha-b", type=float, default=large_w.ALPHA_B,
+                       help=f"alpha_B of the large-W model (default {large_w.ALPHA_B:g}, the "
+                            "paper's)")
+    model.add_argument("--alpha-2013", type=float, default=otsuki2013.ALPHA,
+                       help="alpha of the otsuki2013 model (default "
+                            f"{otsuki2013.ALPHA:g}, the paper's)")
+    model.add_argument("--preset", choices=tuple(_PARAMS), default="iwashita2023",
+                       help="material and friction parameters (default iwashita2023, the "
+                            "paper's Methods values)")
+    sim = p.add_argument_group("1D simulation beside the theory")
+    sim.add_argument("--simulate", action="store_true",
+                     help="also run the 1D simulator of the model and print it side by side")
+    sim.add_argument("--dx", type=float, default=1.0 / 40.0,
+                     help="1D element length for --simulate (default 1/40)")
+    sim.add_argument("--stop-after-events", type=int, default=1, metavar="N",
+                     help="with --simulate, stop once N bulk slips are over (default 1)")
+    out = p.add_argument_group("output")
+    out.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    out.add_argument("--plot", default=None, metavar="FILE",
+                     help="write a figure of the model's curves (PNG/PDF/SVG) to FILE")
+    out.add_argument("--paper-figure", default=None, metavar="FILE",
+                     help="write the theory lines of the paper's Figs. 2(b,c) and 3(c,d) "
+                          "(large-L and large-W models, L/H and W/H in 1, 2, 4, 8; with "
+                          "--alpha-a and --alpha-b) to FILE")
     return p
 
 
@@ -142,17 +154,20 @@ def main(args) -> int:
     model = args.model
     params = _PARAMS[args.preset]
     size = args.W if model == "large-w" else args.L
-    alpha = _DEFAULT_ALPHA[model] if args.alpha is None else args.alpha
-    if alpha <= 0 or not np.isfinite(alpha):
-        raise ValueError(f"alpha = {alpha:g} is outside the allowed range (0, inf)")
-    if args.n_events < 1:
-        raise ValueError(f"n_events = {args.n_events} is outside the allowed range: "
-                         "integers >= 1")
+    for name in _ALPHA_FLAG.values():
+        value = getattr(args, name)
+        if not (np.isfinite(value) and value > 0):
+            raise ValueError(f"--{name.replace('_', '-')} = {value:g} is outside the allowed "
+                             "range (0, inf)")
+    alpha = getattr(args, _ALPHA_FLAG[model])
+    if args.stop_after_events < 1:
+        raise ValueError(f"--stop-after-events = {args.stop_after_events} is outside the "
+                         "allowed range: integers >= 1")
     rows = predict(model, args.p_ext, size, alpha, params)
     if args.simulate:
         for r in rows:
             r.update(_simulate(model, r["p_ext"], size, alpha, params, args.dx,
-                               args.n_events))
+                               args.stop_after_events))
     if args.json:
         print(json.dumps(rows, indent=2))
     else:
@@ -170,7 +185,7 @@ def main(args) -> int:
             print(f"wrote {args.plot}")
     if args.paper_figure:
         from .plots import theory_figure
-        theory_figure(args.paper_figure, alpha=0.2 if args.alpha is None else args.alpha,
+        theory_figure(args.paper_figure, alpha_a=args.alpha_a, alpha_b=args.alpha_b,
                       params=params)
         if not args.json:
             print(f"wrote {args.paper_figure}")

@@ -1,0 +1,102 @@
+"""Progress of long stages (relaxation, loading, sweeps) on standard error.
+
+On a terminal it is a tqdm bar. Anywhere else (a batch log, a pipe, a file) a bar's carriage
+returns would pile up megabytes of text, so it writes one plain line at most every
+``every_s`` seconds instead, and a last line when the stage ends.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+
+
+def _clock(seconds: float) -> str:
+    seconds = int(seconds)
+    h, rest = divmod(seconds, 3600)
+    m, s = divmod(rest, 60)
+    return f"{h}:{m:02d}:{s:02d}" if h else f"{m:02d}:{s:02d}"
+
+
+class Progress:
+    """Progress of one stage, towards ``total`` (or open-ended when ``total`` is None).
+
+    Parameters
+    ----------
+    desc : str
+        What is progressing (``"U"``, ``"relaxation t"``, ``"sweep"``).
+    total : float or None
+        Value at which the stage is complete; None for a stage of unknown length (no
+        percentage or time left is shown).
+    enabled : bool
+        False shows nothing (every method is then a no-op).
+    every_s : float
+        Seconds between two lines when the stream is not a terminal.
+    stream : file or None
+        Where to write; None means ``sys.stderr``.
+    """
+
+    def __init__(self, desc: str, total: float | None = None, enabled: bool = True,
+                 every_s: float = 5.0, stream=None):
+        self.desc, self.total, self.every_s = desc, total, every_s
+        self.stream = sys.stderr if stream is None else stream
+        self.enabled = enabled
+        self.value = 0.0
+        self.status = ""
+        self._start = time.monotonic()
+        self._last_line = -math.inf
+        self._bar = None
+        if enabled and _is_terminal(self.stream):
+            from tqdm import tqdm
+            # tqdm puts ", " before the postfix
+            fmt = ("{desc}: {bar}| [{elapsed}<{remaining}{postfix}]" if total is not None
+                   else "{desc} [{elapsed}{postfix}]")
+            self._bar = tqdm(total=total, desc=desc, bar_format=fmt, file=self.stream,
+                             dynamic_ncols=True)
+
+    def update(self, value: float, status: str = "") -> None:
+        """Set the progress to ``value`` (absolute, not an increment) and the status text."""
+        if not self.enabled:
+            return
+        self.value = float(value)
+        self.status = status
+        if self._bar is not None:
+            shown = self.value if self.total is None else min(self.value, self.total)
+            self._bar.n = shown
+            self._bar.set_postfix_str(self._text(), refresh=True)
+            return
+        now = time.monotonic()
+        if now - self._last_line >= self.every_s:
+            self._write_line(now)
+
+    def close(self) -> None:
+        """End the stage: close the bar, or write its last line."""
+        if not self.enabled:
+            return
+        if self._bar is not None:
+            self._bar.close()
+            self._bar = None
+        else:
+            self._write_line(time.monotonic())
+        self.enabled = False
+
+    def _text(self) -> str:
+        total = "" if self.total is None else f"/{self.total:.4g}"
+        return f"{self.value:.6g}{total}" + (f", {self.status}" if self.status else "")
+
+    def _write_line(self, now: float) -> None:
+        self._last_line = now
+        elapsed = now - self._start
+        line = f"{self.desc}: {self._text()} [{_clock(elapsed)}"
+        if self.total and 0 < self.value < self.total:
+            left = elapsed * (self.total - self.value) / self.value
+            line += f", about {_clock(left)} left"
+        print(line + "]", file=self.stream, flush=True)
+
+
+def _is_terminal(stream) -> bool:
+    try:
+        return stream.isatty()
+    except (AttributeError, ValueError):
+        return False
