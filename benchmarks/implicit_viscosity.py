@@ -1,4 +1,4 @@
-"""Measure the implicit-viscosity prototype (skfric.implicit) against the explicit loop.
+"""Measure the implicit-viscosity loop (skfric.implicit) against the explicit loop.
 
 Usage (dimensionless units H = rho = E = 1)::
 

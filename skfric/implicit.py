@@ -1,4 +1,4 @@
-"""Prototype: the contact loop with the viscous term treated implicitly (issue 7, item 4).
+"""The contact loop with the viscous term treated implicitly (``integrator="implicit"``).
 
 The explicit scheme of :mod:`skfric.kernels` is limited by the Kelvin-Voigt damping
 (``dt ~ 0.056 dx^2``). Here the damping force is taken at ``v^{n-1/2} + theta dv``::
@@ -22,7 +22,7 @@ unilateral contact and the rigid rod are unchanged. Two ways of applying them ar
   were diagonal. With the non-diagonal ``M + theta dt C`` this is an operator split, and an
   inconsistent one: the solve spreads the load of a contact node over its neighbours and
   the correction takes it back from the node only, so at large steps the block is
-  over-compressed (an O(1) error, see ``docs/performance.md``). Kept for the record.
+  over-compressed (an O(1) error, see ``docs/performance.md``); for comparison only.
 * ``"condensed"`` (the default): the interface DOFs (bottom nodes and rod) are condensed
   exactly (Schur complement, dense, computed once); the rod, contact and friction impulses
   are found by projected Gauss-Seidel over the interface nodes (:func:`interface_pgs`),

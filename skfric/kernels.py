@@ -72,7 +72,7 @@ STENCIL_SIGNATURE = types.int64(*_STEP_ARGS, _f8_3d, _f8_3d, _i8, _b1_2d, _i8, _
                                 *_STATE_ARGS)
 
 #: ``constrain_and_update``: dt, t and the state arguments without ``ku``. Declared, so that
-#: a call from Python (as the implicit prototype makes) converts the law's kernel to the
+#: a call from Python (as the implicit loop makes) converts the law's kernel to the
 #: first-class function type instead of compiling a second specialisation per law.
 CONSTRAIN_SIGNATURE = types.boolean(types.float64, types.float64, *_STATE_ARGS[:4],
                                     *_STATE_ARGS[5:])

@@ -108,7 +108,7 @@ def test_first_cycle_against_eqs_4_6_on_a_coarse_grid(model, mod, size, p):
     e = run.first
     assert e.mu_m == pytest.approx(mod.mu_m(p, size), rel=0.03)
     assert e.area_c_slow == pytest.approx(mod.critical_area(p, size), rel=0.08)
-    # the definition (largest area while v <= v_c) includes the dynamic growth of the
+    # this definition (largest area while v <= v_c) includes the dynamic growth of the
     # front before the speed reaches v_c: ~20 % above A_c (docs/analysis.md)
     assert 1.1 < e.area_c / mod.critical_area(p, size) < 1.3
     assert e.onset_u < mod.critical_displacement(p, size)  # oscillation bursts trigger it early

@@ -18,7 +18,7 @@ def test_first_cycle_reproduces_eq_4_and_6_at_h40(model, size, p_ext):
     assert abs(row["err_mu_m"]) < 0.03, row
     # the precursor before its final runaway (largest area while every speed <= 3 V_rod)
     assert abs(row["err_area_c_slow"]) < 0.05, row
-    # the definition (every speed <= v_c) also counts the dynamic growth of the front
+    # this definition (every speed <= v_c) also counts the dynamic growth of the front
     # before the speed reaches v_c: measured 18-24 % above A_c, resolution-independent
     # (docs/analysis.md); pinned here so that a change in it is noticed
     assert 0.10 < row["err_area_c"] < 0.30, row

@@ -244,3 +244,18 @@ def test_progress_off_a_terminal_is_a_few_lines_for_relaxation_and_loading(capsy
     assert any(line.startswith("relaxation t") for line in lines)
     assert any(line.startswith("U: ") for line in lines)
     assert len(lines) <= 6  # a second or two of run: a first and a last line per stage
+
+
+def test_no_development_wording_in_the_library():
+    """Catches docstrings and comments that refer to the project's own history ("issue 7",
+    "the prototype") instead of saying what the code does."""
+    import re
+    from pathlib import Path
+    root = Path(__file__).resolve().parents[1]
+    pattern = re.compile(r"\bissues?\b|\bprototype\b|later sessions?", re.IGNORECASE)
+    found = [f"{path.relative_to(root)}:{k}: {line.strip()}"
+             for folder in ("skfric", "laws", "examples", "benchmarks")
+             for path in sorted((root / folder).rglob("*.py"))
+             for k, line in enumerate(path.read_text().splitlines(), 1)
+             if pattern.search(line)]
+    assert not found, "\n".join(found)

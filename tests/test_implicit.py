@@ -74,7 +74,7 @@ def first_events():
 
 
 def test_implicit_integrator_matches_explicit_mu_m_within_1_percent(first_events):
-    """Issue 7's bar for a selectable integrator: mu_M within 1 % (measured +0.3 % at 10x,
+    """The bar for a selectable integrator: mu_M within 1 % (measured +0.3 % at 10x,
     with 11x fewer steps)."""
     reference = first_events["explicit"][0]
     assert first_events[10][0] == pytest.approx(reference, rel=0.01)

@@ -60,7 +60,7 @@ def test_kernel_order_runs_the_longer_axis_fastest(W, fast):
 
 
 def test_stencil_and_csr_runs_agree():
-    """Same run through a slip event with both operators: mu_M within 1e-4 (issue 7)."""
+    """Same run through a slip event with both operators: mu_M within 1e-4."""
     results = [skfric.run(small_params(u_end=0.009, operator=op)) for op in ("stencil", "csr")]
     a, b = (r.mu_m for r in results)
     assert len(a) == len(b) >= 1

@@ -1,4 +1,4 @@
-"""Numerical checks of the paper's algebra (issue item 2).
+"""Numerical checks of the paper's algebra.
 
 Each check compares two routes to the same number and returns a row
 ``{"check", "model", "value", "reference", "rel_diff"}``:

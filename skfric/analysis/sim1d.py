@@ -371,8 +371,8 @@ class Event:
     end_t : float
         End of the bulk slip: the speed has stayed below ``v_c`` for ``quiet_time``.
     area_c : float
-        Largest ``A/A_0`` of the cycle while every speed was ``<= v_c`` (the issue's
-        definition; it includes the dynamic growth of the front before the speed reaches
+        Largest ``A/A_0`` of the cycle while every speed was ``<= v_c`` (this
+        definition includes the dynamic growth of the front before the speed reaches
         ``v_c``, see docs/analysis.md).
     area_c_slow : float
         Largest ``A/A_0`` of the cycle, up to the bulk slip, while every speed was
