@@ -66,16 +66,84 @@ def test_thread_tuner_keeps_the_fastest_count_and_retries_less_when_it_loses():
         ThreadTuner(0)
 
 
-def test_run_vtk_every_writes_pvd_collections(tmp_path):
+def test_run_vtk_every_writes_a_frame_every_n_records(tmp_path):
+    """Catches a VTK cadence off by one record, frames missing from the .pvd, or frame times
+    that are not the recorded times."""
     import pyvista as pv
+    from skfric.vtk import read_index
     out = tmp_path / "run"
     assert main(["run", "--L", "0.2", "--W", "0.2", "--u-end", "2e-5", "--record-du", "2e-6",
                  "--vtk-every", "5", "--out", str(out), "--quiet"]) == 0
+    t = Result.load(out).series["t"]
+    expected = t[1::5]  # record 0 ends the relaxation; frames at records 1, 6, 11, ...
+    index = read_index(out / "vtk")
+    assert index["frame"].tolist() == list(range(expected.size))
+    assert np.array_equal(index["t"], expected)
     for name in ("block.pvd", "interface.pvd"):
         reader = pv.get_reader(str(out / "vtk" / name))
-        assert len(reader.time_values) >= 2
+        assert np.array_equal(reader.time_values, expected)
     frame = pv.read(str(out / "vtk" / "interface_00000.vtu"))
     assert {"p", "sigma_fric", "slip"} <= set(frame.array_names)
+
+
+def _parsed_params(argv):
+    """The parameters ``skfric run ARGV`` would run with (parsed, not run)."""
+    import argparse
+    from skfric import cli
+    parser = argparse.ArgumentParser()
+    cli._add_run_parser(parser.add_subparsers(dest="command"))
+    return cli._params_from_args(cli._given(parser.parse_args(["run", *argv])))
+
+
+@pytest.mark.parametrize("argv, path, value", [
+    (["--preset", "iwashita2023-corrected"], ("material", "eta1"), 1.41),
+    (["--L", "2"], ("geometry", "L"), 2.0),
+    (["--W", "3"], ("geometry", "W"), 3.0),
+    (["--H", "2"], ("geometry", "H"), 2.0),
+    (["--dx", "0.05"], ("geometry", "dx"), 0.05),
+    (["--p-ext", "0.004"], ("loading", "p_ext"), 0.004),
+    (["--v-rod", "4e-5"], ("loading", "v_rod"), 4e-5),
+    (["--v-rod", "4e-5"], ("law", "v_e"), 0.025 * 4e-5),
+    (["--law", "coulomb:mu_s=0.3,mu_k=0.2"], ("law", "mu_k"), 0.2),
+    (["--law", "coulomb"], ("law", "name"), "coulomb"),
+    (["--u-end", "0.05"], ("u_end",), 0.05),
+    (["--stop-after-events", "2"], ("stop_after_events",), 2),
+    (["--snapshot-u", "0.01,0.02"], ("snapshot_u",), [0.01, 0.02]),
+    (["--snapshot-du", "0.01", "--u-end", "0.03"], ("snapshot_u",), [0.01, 0.02, 0.03]),
+    (["--record-du", "1e-5"], ("numerics", "record_du"), 1e-5),
+    (["--dt", "1e-4"], ("numerics", "dt"), 1e-4),
+    (["--integrator", "implicit", "--dt-factor", "50"], ("numerics", "dt_factor"), 50.0),
+])
+def test_each_run_flag_reaches_its_parameter(argv, path, value):
+    """Catches a flag that is parsed but never reaches the parameters (or reaches the wrong
+    one)."""
+    d = _parsed_params(argv).describe()
+    for key in path:
+        d = d[key]
+    assert d == pytest.approx(value, rel=1e-12) if not isinstance(value, str) else d == value
+
+
+def test_no_flags_is_the_library_default_case():
+    """Catches a command line whose defaults drift from the library's default case."""
+    from skfric import default_params
+    assert _parsed_params([]).describe() == default_params().replace(
+        u_end=_parsed_params([]).u_end).describe()
+
+
+def test_skfric_run_gives_the_series_of_skfric_run_with_the_same_parameters(tmp_path):
+    """Catches a command line that runs something other than what its parameters say (a
+    flag applied twice, a different time step or recording)."""
+    import skfric
+    out = tmp_path / "run"
+    argv = [*_TINY, "--u-end", "2e-5", "--snapshot-u", "1e-5"]
+    assert main(["run", *argv, "--out", str(out)]) == 0
+    cli_result = Result.load(out)
+    api_result = skfric.run(_parsed_params(argv), threads=1)
+    assert cli_result.summary["params"] == api_result.summary["params"]
+    for name, column in api_result.series.items():
+        assert np.array_equal(cli_result.series[name], column), name
+    for name, field in api_result.interface.items():
+        assert np.array_equal(cli_result.interface[name], field), name
 
 
 # ------------------------------------------------------------------ restarts and folders
