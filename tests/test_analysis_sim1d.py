@@ -235,3 +235,33 @@ def test_figures(tmp_path):
     plots.run_figure(run, tmp_path / "run.png")
     for name in ("fig2_3.png", "s3.png", "run.png"):
         assert (tmp_path / name).stat().st_size > 1000
+
+
+def test_arrested_events_are_told_from_bulk_slips():
+    """Catches a 1D event analysis that calls every slip event bulk: at L/H = 3, P_ext/E =
+    0.007 the first two events stop before the far end (an independent 1D code: slip area
+    0.65 and 0.94 of the interface, F_T/F_N falling only to 0.14) and only the third slides
+    the whole interface. dx = 0.1 keeps it under a second; the areas are within 0.03 of the
+    dx = 1/40 values (slow test)."""
+    run = sim1d.run_model("large-l", 0.007, 3.0, dx=0.1, n_events=3)
+    assert [e.bulk for e in run.events] == [False, False, True]
+    assert run.events[0].max_area == pytest.approx(0.65, abs=0.03)
+    assert run.events[1].max_area == pytest.approx(0.94, abs=0.03)
+    assert run.events[2].max_area == pytest.approx(1.0, abs=1e-9)
+    # an arrested event does not bring F_T/F_N down to mu_K = 0.1; a bulk slip does
+    assert all(e.ratio_after > 0.13 for e in run.events[:2])
+    assert run.events[2].ratio_after < 0.1
+    assert run.first is run.events[0] and run.first_bulk is run.events[2]
+    assert "1 of them bulk" in run.stopped
+
+
+def test_theory_command_reports_first_event_and_first_bulk_apart(capsys):
+    """Catches ``skfric theory --simulate`` reporting an arrested first event as the bulk
+    slip's mu_M."""
+    assert theory_cli.main(_cli(["--model", "large-l", "--L", "3", "--p-ext", "0.007",
+                                 "--simulate", "--dx", "0.1", "--stop-after-events", "3",
+                                 "--json"])) == 0
+    row = json.loads(capsys.readouterr().out)[0]
+    assert row["sim_bulk"] is False and row["sim_bulk_cycles"] == [False, False, True]
+    assert row["sim_mu_m"] == row["sim_mu_m_cycles"][0]
+    assert row["sim_mu_m_first_bulk"] == row["sim_mu_m_cycles"][2] > row["sim_mu_m"]

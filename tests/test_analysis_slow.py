@@ -7,7 +7,7 @@ numbers and wall times are tabulated in docs/analysis.md
 
 import pytest
 
-from skfric.analysis import validate
+from skfric.analysis import sim1d, validate
 
 pytestmark = pytest.mark.slow
 
@@ -36,3 +36,14 @@ def test_grid_and_time_step_convergence(model, size, p_ext):
                                 ("area_c", 0.035, 0.005)):
         assert h80[key] == pytest.approx(h40[key], rel=tol_dx), (key, h40, h80)
         assert dt2[key] == pytest.approx(h40[key], rel=tol_dt), (key, h40, dt2)
+
+
+@pytest.mark.slow
+def test_arrested_events_at_the_reference_resolution():
+    """The L/H = 3, P_ext/E = 0.007 case at dx = 1/40 against an independent 1D code: peaks
+    0.2000, 0.2178, 0.2322 (printed to 4 digits: 5e-4 relative), the first two events arrested
+    at slip areas 0.65 and 0.94 (to 0.01); ~20 s."""
+    run = sim1d.run_model("large-l", 0.007, 3.0, dx=0.025, n_events=3)
+    assert [e.bulk for e in run.events] == [False, False, True]
+    assert [e.mu_m for e in run.events] == pytest.approx([0.2000, 0.2178, 0.2322], rel=5e-4)
+    assert [e.max_area for e in run.events[:2]] == pytest.approx([0.65, 0.94], abs=0.01)

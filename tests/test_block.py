@@ -17,13 +17,21 @@ def paper_run():
 
 
 def test_amontons_limit_for_a_nearly_rigid_block():
-    """P_ext/E = 6e-5 and velocity-independent mu: the block slides at F_T = mu F_N."""
+    """P_ext/E = 6e-5 and velocity-independent mu: the block slides at F_T = mu F_N.
+
+    Steady sliding makes the answer exact, so it is held tightly: a friction force off by a
+    factor (a wrong nodal area or normal force, a traction not capped at mu p) fails.
+    """
     mu = 0.3
     r = skfric.run(small_params(laws.ConstantFriction(mu), material=Material(E=100.0),
                                 u_end=6e-4))
     s = r.series
-    assert s["ratio"].max() == pytest.approx(mu, rel=0.01)
-    assert s["ratio"][-1] == pytest.approx(mu, rel=0.01)
+    # the onset of sliding rings and decays: 3e-5 at U = 2e-4, 5e-8 beyond U = 5e-4
+    steady = s["U"] > 5e-4
+    assert np.abs(s["ratio"][steady] / mu - 1).max() < 1e-6
+    # the bottom carries the top load: quasi-static to 6e-10 here
+    assert np.abs(s["F_bottom"][steady] / s["F_N"][steady] - 1).max() < 1e-8
+    assert s["ratio"].max() == pytest.approx(mu, rel=1e-4)  # measured overshoot 5e-5
     # steady sliding: every loaded node slips
     loaded = s["contact_area"][-1]
     assert s["slip_area"][-1] == pytest.approx(loaded, rel=1e-12)

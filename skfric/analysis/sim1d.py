@@ -34,9 +34,10 @@ discrete counterpart of S-eqs. u0_1dl / u0_1dw), at rest, with the rod starting 
 Measurements (per step, inside the kernel, so that no extreme is lost between records):
 ``F_T/F_N`` (rod reaction, or the total ``sigma_zy`` force in the 2013 model, over the total
 normal force), the slip area ``A/A_0`` (the length where the P1 interpolant of ``|v|`` exceeds
-``v_e``, the paper's definition), and the largest slip speed. A bulk slip starts when the
-largest slip speed exceeds ``v_c``; the critical area of a cycle is the largest area while
-the speed is still below ``v_c``, and ``mu_M`` the largest ``F_T/F_N`` of the cycle.
+``v_e``, the paper's definition), and the largest slip speed. A slip event starts when the
+largest slip speed exceeds ``v_c``; it is bulk when the slip area then reaches the whole
+interface, else arrested. The critical area of a cycle is the largest area while the speed
+is still below ``v_c``, and ``mu_M`` the largest ``F_T/F_N`` of the cycle.
 """
 
 from __future__ import annotations
@@ -59,10 +60,14 @@ MODEL_NAMES = ("large-l", "large-w", "otsuki2013")
 # Columns of the record array: one row per ``stride`` steps (values at the row's last step
 # unless the name says max/min over the row's steps).
 (T, U_ROD, RATIO, RATIO_MAX, AREA, AREA_QS_MAX, VMAX, VMAX_MAX, FRICTION_RATIO, RATIO_MIN,
- AREA_AT_RATIO_MAX, AREA_SLOW_MAX) = range(12)
-N_COLS = 12
+ AREA_AT_RATIO_MAX, AREA_SLOW_MAX, AREA_MAX) = range(13)
+N_COLS = 13
 COLUMNS = ("t", "U", "ratio", "ratio_max", "area", "area_qs_max", "vmax", "vmax_max",
-           "friction_ratio", "ratio_min", "area_at_ratio_max", "area_slow_max")
+           "friction_ratio", "ratio_min", "area_at_ratio_max", "area_slow_max", "area_max")
+
+#: An event is bulk when the slip area reaches the whole interface (up to the round-off of
+#: summing the element lengths).
+BULK_AREA = 1.0 - 1e-9
 
 _f8 = types.float64[::1]
 _f8_2d = types.float64[:, :]
@@ -95,6 +100,7 @@ def advance_1d(n_steps, stride, dt, t0, mass, k_el, c_el, k_gnd, c_gnd, normal,
     area_qs_max = -1.0
     area_at_max = 0.0
     area_slow_max = -1.0
+    area_max = 0.0
     vmax_max = 0.0
     for step in range(n_steps):
         t = t0 + step * dt
@@ -156,6 +162,8 @@ def advance_1d(n_steps, stride, dt, t0, mass, k_el, c_el, k_gnd, c_gnd, normal,
             area_qs_max = area
         if vmax <= v_quasi and area > area_slow_max:
             area_slow_max = area
+        if area > area_max:
+            area_max = area
         for i in range(n):
             v[i] = v_new[i]
             u[i] += dt * v_new[i]
@@ -173,11 +181,13 @@ def advance_1d(n_steps, stride, dt, t0, mass, k_el, c_el, k_gnd, c_gnd, normal,
             rec[9] = ratio_min
             rec[10] = area_at_max
             rec[11] = area_slow_max
+            rec[12] = area_max
             row += 1
             ratio_max = -1e300
             ratio_min = 1e300
             area_qs_max = -1.0
             area_slow_max = -1.0
+            area_max = 0.0
             vmax_max = 0.0
         if not np.isfinite(vmax):
             return step + 1
@@ -360,30 +370,37 @@ def build_chain(model: str, p_ext: float, size: float, alpha: float, dx: float,
 # ----------------------------------------------------------------- runs and events
 @dataclasses.dataclass(frozen=True)
 class Event:
-    """One stick-slip cycle, ending with a bulk slip.
+    """One stick-slip cycle, ending with a slip event: bulk (the whole interface slips) or
+    arrested (the rapid slip stops before it reaches the far end), as the 3D event analysis
+    (:mod:`skfric.events`) classifies them.
 
     Attributes
     ----------
     start_t : float
-        Start of the cycle: 0, or the end of the previous bulk slip (time units).
+        Start of the cycle: 0, or the end of the previous slip event (time units).
     onset_t, onset_u : float
         Time and rod displacement when the largest slip speed first exceeds ``v_c``.
     end_t : float
-        End of the bulk slip: the speed has stayed below ``v_c`` for ``quiet_time``.
+        End of the slip event: the speed has stayed below ``v_c`` for ``quiet_time``.
     area_c : float
         Largest ``A/A_0`` of the cycle while every speed was ``<= v_c`` (this
         definition includes the dynamic growth of the front before the speed reaches
         ``v_c``, see docs/analysis.md).
     area_c_slow : float
-        Largest ``A/A_0`` of the cycle, up to the bulk slip, while every speed was
+        Largest ``A/A_0`` of the cycle, up to the slip event, while every speed was
         ``<= v_quasi`` (default ``3 V_rod``): the precursor before its final runaway.
     area_at_peak : float
         ``A/A_0`` at the step where ``F_T/F_N`` reaches ``mu_m`` (eq. 6 relates ``mu_M`` to the
         area at that instant).
     mu_m : float
-        Largest ``F_T/F_N`` of the cycle (up to the end of its bulk slip).
+        Largest ``F_T/F_N`` of the cycle (up to the end of its slip event).
     ratio_after : float
-        Smallest ``F_T/F_N`` during the bulk slip.
+        Smallest ``F_T/F_N`` during the slip event.
+    max_area : float
+        Largest ``A/A_0`` during the slip event (from its onset to its end).
+    bulk : bool
+        True when the whole interface slipped (``max_area`` reaches 1): a bulk slip; False
+        for an arrested event.
     """
 
     start_t: float
@@ -395,6 +412,8 @@ class Event:
     area_at_peak: float
     mu_m: float
     ratio_after: float
+    max_area: float
+    bulk: bool
 
 
 @dataclasses.dataclass(eq=False)
@@ -438,10 +457,16 @@ class Run1D:
 
     @property
     def first(self) -> Event:
-        """The first cycle (from the state after bulk sliding), or ``RuntimeError``."""
+        """The first event (from the state after bulk sliding), bulk or arrested, or
+        ``RuntimeError``."""
         if not self.events:
-            raise RuntimeError(f"no bulk slip happened ({self.stopped})")
+            raise RuntimeError(f"no slip event happened ({self.stopped})")
         return self.events[0]
+
+    @property
+    def first_bulk(self) -> Event | None:
+        """The first bulk event; None when every event so far was arrested."""
+        return next((e for e in self.events if e.bulk), None)
 
     def summary(self) -> dict:
         """JSON-ready numbers of the run."""
@@ -473,7 +498,7 @@ def simulate(chain: Chain, params: ModelParams = PAPER, law=None, *, safety: flo
              t_end: float | None = None, record_dt: float = 0.1, quiet_time: float | None = None,
              v_slip: float | None = None, v_quasi: float | None = None, snapshot_u=(),
              chunk_records: int = 500) -> Run1D:
-    """Run a chain from the state after bulk sliding until ``n_events`` bulk slips ended.
+    """Run a chain from the state after bulk sliding until ``n_events`` slip events ended.
 
     Parameters
     ----------
@@ -488,13 +513,13 @@ def simulate(chain: Chain, params: ModelParams = PAPER, law=None, *, safety: flo
     dt : float or None
         Explicit time step (refused above the stability limit).
     n_events : int
-        Stop when this many bulk slips have ended (``>= 1``).
+        Stop when this many slip events (bulk or arrested) have ended (``>= 1``).
     u_end, t_end : float or None
         Also stop at this rod displacement / time (see Notes for the default).
     record_dt : float
         Time between two rows of the time series (rounded to whole steps).
     quiet_time : float or None
-        A bulk slip starts when the largest speed exceeds ``v_c`` (the law's, else
+        A slip event starts when the largest speed exceeds ``v_c`` (the law's, else
         ``params.v_c``) and ends when it has stayed ``<= v_c`` this long; None:
         ``4 length / c`` with the wave speed ``c = sqrt(M / rho)``.
     v_slip : float or None
@@ -548,7 +573,7 @@ def simulate(chain: Chain, params: ModelParams = PAPER, law=None, *, safety: flo
         v_slip = v_e if v_e > 0.0 else params.ve_over_vrod * params.v_rod
         if v_slip <= 0.0:
             v_slip = 0.025 * params.v_rod
-    # a bulk slip is the speed passing the law's own v_c (params' when the law has none)
+    # a slip event is the speed passing the law's own v_c (params' when the law has none)
     v_fast = (float(np.min(np.asarray(law.v_c, dtype=float))) if hasattr(law, "v_c")
               else params.v_c)
     v_quasi = 3.0 * params.v_rod if v_quasi is None else float(positive("v_quasi", v_quasi))
@@ -624,12 +649,15 @@ def simulate(chain: Chain, params: ModelParams = PAPER, law=None, *, safety: flo
                     area_c_slow=float(np.max(pre[:, AREA_SLOW_MAX])),
                     area_at_peak=float(cyc[np.argmax(cyc[:, RATIO_MAX]), AREA_AT_RATIO_MAX]),
                     mu_m=float(np.max(cyc[:, RATIO_MAX])),
-                    ratio_after=float(np.min(slip_rows[:, RATIO_MIN]))))
+                    ratio_after=float(np.min(slip_rows[:, RATIO_MIN])),
+                    max_area=float(np.max(slip_rows[:, AREA_MAX])),
+                    bulk=bool(np.max(slip_rows[:, AREA_MAX]) >= BULK_AREA)))
                 cycle_start_row = r + 1
                 onset_row = None
         rows_done += n_rows
         if len(events) >= n_events:
-            stopped = f"{len(events)} bulk slip(s) ended"
+            n_bulk = sum(e.bulk for e in events)
+            stopped = f"{len(events)} slip event(s) ended, {n_bulk} of them bulk"
             break
         if t >= t_end:
             stopped = "t_end" if u_end is None else "u_end or t_end"

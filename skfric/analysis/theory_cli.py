@@ -67,7 +67,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     sim.add_argument("--dx", type=float, default=1.0 / 40.0,
                      help="1D element length for --simulate (default 1/40)")
     sim.add_argument("--stop-after-events", type=int, default=1, metavar="N",
-                     help="with --simulate, stop once N bulk slips are over (default 1)")
+                     help="with --simulate, stop once N slip events (bulk or arrested) are "
+                          "over (default 1)")
     out = p.add_argument_group("output")
     out.add_argument("--json", action="store_true", help="print JSON instead of a table")
     out.add_argument("--plot", default=None, metavar="FILE",
@@ -114,7 +115,11 @@ def _simulate(model, p, size, alpha, params, dx, n_events):
     if run.events:
         e = run.events[0]
         out.update(sim_area_c=e.area_c, sim_area_c_slow=e.area_c_slow, sim_mu_m=e.mu_m,
-                   sim_onset_u=e.onset_u, sim_mu_m_cycles=[ev.mu_m for ev in run.events])
+                   sim_onset_u=e.onset_u, sim_bulk=e.bulk, sim_max_area=e.max_area,
+                   sim_mu_m_cycles=[ev.mu_m for ev in run.events],
+                   sim_bulk_cycles=[ev.bulk for ev in run.events])
+        bulk = run.first_bulk
+        out["sim_mu_m_first_bulk"] = None if bulk is None else bulk.mu_m
     return out
 
 
@@ -124,7 +129,8 @@ def _table(rows, simulate) -> str:
     if extra:
         head += ["A_c limit", "mu_M force bal."]
     if simulate:
-        head += ["sim A_c (v<=v_c)", "sim A_c (v<=3V)", "sim mu_M", "wall s"]
+        head += ["sim A_c (v<=v_c)", "sim A_c (v<=3V)", "sim mu_M", "1st event",
+                 "sim mu_M 1st bulk", "wall s"]
     lines = ["  ".join(f"{h:>16}" for h in head)]
     for r in rows:
         vals = [f"{r['p_ext']:.4g}", f"{r['area_c']:.5f}" + ("*" if r["whole_interface_slips"]
@@ -135,11 +141,19 @@ def _table(rows, simulate) -> str:
             vals += [f"{r['area_c_limit']:.5f}", f"{r['mu_m_force_balance']:.5f}"]
         if simulate:
             if "sim_mu_m" in r:
+                bulk = r["sim_mu_m_first_bulk"]
+                kind = "bulk" if r["sim_bulk"] else f"arrested {r['sim_max_area']:.2f}"
                 vals += [f"{r['sim_area_c']:.5f}", f"{r['sim_area_c_slow']:.5f}",
-                         f"{r['sim_mu_m']:.5f}", f"{r['sim_wall_s']:.1f}"]
+                         f"{r['sim_mu_m']:.5f}", kind,
+                         "none yet" if bulk is None else f"{bulk:.5f}",
+                         f"{r['sim_wall_s']:.1f}"]
             else:
-                vals += ["no slip", "", "", f"{r['sim_wall_s']:.1f}"]
+                vals += ["no slip", "", "", "", "", f"{r['sim_wall_s']:.1f}"]
         lines.append("  ".join(f"{v:>16}" for v in vals))
+    if simulate and any(not r.get("sim_bulk", True) for r in rows):
+        lines.append("arrested A: the first event stopped at slip area A/A_0 = A; 'sim mu_M "
+                     "1st bulk' is that of the first event that slid the whole interface "
+                     "(more events: --stop-after-events).")
     if any(r["whole_interface_slips"] for r in rows):
         lines.append("* A_c/A_0 > 1 from the equation: the whole interface slips "
                      "quasi-statically; clipped to 1, mu_M = mu_S.")

@@ -40,6 +40,7 @@ def run_case(model: str, size: float, p_ext: float, dx: float = 1 / 40, *,
     a_th = float(mod.critical_area(p_ext, size, alpha, params))
     mu_th = float(mod.mu_m(p_ext, size, alpha, params))
     e = run.first
+    bulk = run.first_bulk
     row = {
         "model": model, "size": size, "p_ext": p_ext, "alpha": alpha, "dx": run.chain.ds,
         "dt": run.dt, "safety": safety, "steps": run.steps, "wall_s": wall,
@@ -48,11 +49,14 @@ def run_case(model: str, size: float, p_ext: float, dx: float = 1 / 40, *,
         "area_c": e.area_c, "area_c_slow": e.area_c_slow, "mu_m": e.mu_m,
         "err_area_c": e.area_c / a_th - 1, "err_area_c_slow": e.area_c_slow / a_th - 1,
         "err_mu_m": e.mu_m / mu_th - 1, "onset_u": e.onset_u,
+        "bulk": e.bulk, "max_area": e.max_area,
+        "mu_m_first_bulk": None if bulk is None else bulk.mu_m,
         "onset_u_theory": float(mod.critical_displacement(p_ext, size, alpha, params))
         if hasattr(mod, "critical_displacement") else None,
         "cycles_mu_m": [ev.mu_m for ev in run.events],
         "cycles_area_c_slow": [ev.area_c_slow for ev in run.events],
         "cycles_ratio_after": [ev.ratio_after for ev in run.events],
+        "cycles_bulk": [ev.bulk for ev in run.events],
     }
     if model == "otsuki2013":
         row["mu_m_force_balance"] = float(otsuki2013.mu_m_force_balance(p_ext, size, alpha,
@@ -63,15 +67,20 @@ def run_case(model: str, size: float, p_ext: float, dx: float = 1 / 40, *,
 def table(rows: list[dict]) -> str:
     """Markdown table of :func:`run_case` rows."""
     head = ("| model | size | P_ext | dx | dt | A_c/A_0 theory | sim (v<=v_c) | err | "
-            "sim (v<=3V_rod) | err | mu_M theory | sim | err | steps | wall s |")
-    lines = [head, "|" + "---|" * 15]
+            "sim (v<=3V_rod) | err | mu_M theory | sim, first event | err | first event | "
+            "sim, first bulk | steps | wall s |")
+    lines = [head, "|" + "---|" * 17]
     for r in rows:
+        kind = "bulk" if r["bulk"] else f"arrested at A/A_0 = {r['max_area']:.2f}"
+        bulk = r["mu_m_first_bulk"]
         lines.append(
             f"| {r['model']} | {r['size']:g} | {r['p_ext']:g} | 1/{1 / r['dx']:.0f} | "
             f"{r['dt']:.3g} | {r['area_c_theory']:.4f} | {r['area_c']:.4f} | "
             f"{100 * r['err_area_c']:+.1f} % | {r['area_c_slow']:.4f} | "
             f"{100 * r['err_area_c_slow']:+.1f} % | {r['mu_m_theory']:.4f} | {r['mu_m']:.4f} | "
-            f"{100 * r['err_mu_m']:+.2f} % | {r['steps']:.3g} | {r['wall_s']:.1f} |")
+            f"{100 * r['err_mu_m']:+.2f} % | {kind} | "
+            f"{'none yet' if bulk is None else f'{bulk:.4f}'} | {r['steps']:.3g} | "
+            f"{r['wall_s']:.1f} |")
     return "\n".join(lines)
 
 
