@@ -29,6 +29,7 @@ kernel updates in place.
 from __future__ import annotations
 
 import dataclasses
+import json
 from typing import ClassVar
 
 import numba
@@ -149,12 +150,30 @@ class FrictionLaw:
         return out
 
     def describe(self) -> dict:
-        """JSON-ready description: the law's name and parameters."""
+        """JSON-ready description: ``{"name": name, field: value, ...}``.
+
+        Numbers become floats, per-node arrays lists of floats; strings and None stay as
+        they are. :func:`laws.from_dict` rebuilds the law from it.
+        """
         out = {"name": self.name}
         for f in dataclasses.fields(self):
-            val = np.asarray(getattr(self, f.name))
-            out[f.name] = val.tolist() if val.ndim else float(val)
+            val = getattr(self, f.name)
+            if val is None or isinstance(val, str):
+                out[f.name] = val
+            else:
+                arr = np.asarray(val, dtype=float)
+                out[f.name] = arr.tolist() if arr.ndim else float(arr)
         return out
+
+    # Laws compare by value (the dataclass equality would compare per-node arrays
+    # element-wise and fail), so parameters rebuilt from a result file equal the original.
+    def __eq__(self, other):
+        if type(other) is not type(self):
+            return NotImplemented
+        return self.describe() == other.describe()
+
+    def __hash__(self):
+        return hash((type(self), json.dumps(self.describe(), sort_keys=True)))
 
     def update(self, w_vec, normal_force: float, mass: float, dt: float, node: int = 0,
                state: np.ndarray | None = None, params: np.ndarray | None = None):

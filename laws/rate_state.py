@@ -286,16 +286,3 @@ class RateState(FrictionLaw):
         """No finite static bound: a node at rest never sticks, the strength grows with
         ``ln v`` without limit. Returns ``inf`` (broadcast per node)."""
         return np.inf * np.ones_like(np.asarray(self.mu0, dtype=float))
-
-    def describe(self) -> dict:
-        out = {"name": self.name}
-        for f in dataclasses.fields(self):
-            val = getattr(self, f.name)
-            if f.name == "evolution":
-                out[f.name] = val
-            elif val is None:
-                out[f.name] = None
-            else:
-                arr = np.asarray(val, dtype=float)
-                out[f.name] = arr.tolist() if arr.ndim else float(arr)
-        return out

@@ -10,6 +10,8 @@ pairs::
     otsuki2013
     rate-state:a=0.01,b=0.015,d_c=1e-5,evolution=slip
 
+The names are those of the registry (:mod:`laws.registry`): the built-in laws and any law
+registered with :func:`laws.register` or installed through the ``skfric.laws`` entry points.
 Names and keys are case-insensitive and ``_`` may stand for ``-`` in names, so ``mu_S`` and
 ``D_c`` (the paper's spelling) work. Values are numbers, except the rate-and-state
 ``evolution``. Parameters not given keep the law's defaults, with one exception: a
@@ -24,27 +26,21 @@ import inspect
 
 import numpy as np
 
-from .amontons import ConstantFriction, Coulomb, VelocityWeakening, otsuki2013
+from . import registry
+from .amontons import VelocityWeakening
 from .base import FrictionLaw
-from .rate_state import RateState
 
 #: The paper's regularisation speed of static friction, in units of the rod speed (Methods).
 #: (skfric.presets keeps the same number for its presets; laws cannot import skfric.)
 VE_OVER_VROD = 0.025
-
-#: Law classes by spec name.
-LAW_CLASSES = {cls.name: cls for cls in (VelocityWeakening, Coulomb, ConstantFriction, RateState)}
-
-#: Named parameter sets by spec name: functions of keyword parameters returning a law.
-NAMED_SETS = {"otsuki2013": otsuki2013}
 
 # Laws whose v_e follows the rod speed when the spec does not set it.
 _VE_FROM_ROD = {VelocityWeakening.name, "otsuki2013"}
 
 
 def spec_names() -> tuple[str, ...]:
-    """Every name :func:`from_spec` accepts."""
-    return tuple(LAW_CLASSES) + tuple(NAMED_SETS)
+    """Every name :func:`from_spec` accepts: the registered laws (:func:`laws.register`)."""
+    return registry.names()
 
 
 def spec_keys(name: str) -> dict:
@@ -55,10 +51,10 @@ def spec_keys(name: str) -> dict:
     ValueError
         For an unknown name (the message lists the allowed ones).
     """
-    name = _normalise_name(name)
-    if name in LAW_CLASSES:
-        return {f.name: f.default for f in dataclasses.fields(LAW_CLASSES[name])}
-    return {p.name: p.default for p in inspect.signature(NAMED_SETS[name]).parameters.values()}
+    obj = registry.lookup(name)
+    if registry.is_law_class(obj):
+        return {f.name: f.default for f in dataclasses.fields(obj)}
+    return {p.name: p.default for p in inspect.signature(obj).parameters.values()}
 
 
 def spec_help() -> str:
@@ -95,7 +91,8 @@ def from_spec(text: str, v_rod: float | None = None) -> FrictionLaw:
     if not isinstance(text, str):
         raise ValueError(f"law spec must be a string, got {text!r}")
     head, _, tail = text.strip().partition(":")
-    name = _normalise_name(head)
+    make = registry.lookup(head.strip())
+    name = registry.normalise_name(head)
     keys = spec_keys(name)
     kwargs = {}
     for item in filter(None, (part.strip() for part in tail.split(","))):
@@ -111,9 +108,7 @@ def from_spec(text: str, v_rod: float | None = None) -> FrictionLaw:
         kwargs[key] = _parse_value(name, key, value, keys[key])
     if name in _VE_FROM_ROD and "v_e" not in kwargs and v_rod is not None:
         kwargs["v_e"] = VE_OVER_VROD * float(v_rod)
-    if name in LAW_CLASSES:
-        return LAW_CLASSES[name](**kwargs)
-    return NAMED_SETS[name](**kwargs)
+    return make(**kwargs)
 
 
 def to_spec(law: FrictionLaw) -> str:
@@ -122,10 +117,16 @@ def to_spec(law: FrictionLaw) -> str:
     Raises
     ------
     ValueError
-        For per-node (array) parameters, which a spec cannot express.
+        For per-node (array) parameters, which a spec cannot express, or a law whose class is
+        not registered under its ``name``.
     """
-    if law.name not in LAW_CLASSES or not isinstance(law, LAW_CLASSES[law.name]):
-        raise ValueError(f"law {law!r} is not one of the spec laws {', '.join(LAW_CLASSES)}")
+    try:
+        cls = registry.lookup(law.name)
+    except ValueError:
+        cls = None
+    if type(law) is not cls:
+        raise ValueError(f"law {law!r} is not registered under its name {law.name!r} "
+                         "(see laws.register); a spec cannot name it")
     pairs = []
     for f in dataclasses.fields(law):
         val = getattr(law, f.name)
@@ -139,14 +140,6 @@ def to_spec(law: FrictionLaw) -> str:
             raise ValueError(f"{f.name} is a per-node array; a spec holds scalars only")
         pairs.append(f"{f.name}={float(arr)!r}")  # repr round-trips the float exactly
     return law.name + (":" + ",".join(pairs) if pairs else "")
-
-
-def _normalise_name(name: str) -> str:
-    key = name.strip().lower().replace("_", "-")
-    if key not in LAW_CLASSES and key not in NAMED_SETS:
-        raise ValueError(f"unknown friction law {name.strip()!r}; allowed: "
-                         f"{', '.join(spec_names())}")
-    return key
 
 
 def _parse_value(name: str, key: str, value: str, default):

@@ -9,7 +9,8 @@ run's ``checkpoints/`` folder, named by the step count. It holds
 * the recorder (every time-series row and every interface snapshot so far),
 * the stage bookkeeping of :class:`skfric.simulation.Simulation` (relaxation time, the
   initial energy, wall times), as JSON,
-* the parameters, pickled, so that ``skfric run --resume DIR`` needs nothing else,
+* the parameters, as the JSON dictionary of :meth:`SimulationParams.to_dict` (the one
+  ``summary.json`` holds), so that ``skfric run --resume DIR`` needs nothing else,
 * a SHA-256 checksum over all of the above.
 
 The scheme is deterministic and the threads never reduce, so a run resumed from a checkpoint
@@ -17,6 +18,12 @@ at the same record schedule repeats the uninterrupted run exactly. The file is w
 temporary name and renamed, so a killed process leaves either the old set of checkpoints or
 the new one; a truncated or corrupted file fails its checksum (or its zip CRC) and
 :func:`latest` falls back to the previous one.
+
+Nothing in a checkpoint is pickled: it is read with ``np.load(..., allow_pickle=False)`` and
+the parameters are rebuilt from their JSON description (the friction law by its registered
+name, :func:`laws.from_dict`), so loading a checkpoint from elsewhere cannot run code. A
+run with a law of another package needs that law registered (imported, or installed with an
+entry point, see :mod:`laws.registry`) to resume.
 """
 
 from __future__ import annotations
@@ -24,15 +31,19 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import pickle
 import time
 import warnings
 from pathlib import Path
 
 import numpy as np
 
-#: Version of the checkpoint layout.
-FORMAT = 1
+from .params import SimulationParams
+
+#: Version of the checkpoint layout (1 stored the parameters pickled; 2 as JSON).
+FORMAT = 2
+
+# The entry in which format 1 kept the pickled parameters.
+_LEGACY_PICKLE = "params_pickle"
 
 #: ContactLoop arrays saved and restored (attribute names).
 LOOP_ARRAYS = ("u", "v", "rod_u0", "normal", "traction", "speed", "rod_force", "energy",
@@ -89,9 +100,8 @@ def save(folder, sim, stage: dict) -> Path:
         arrays[f"snap_{name}"] = data
     meta = {"format": FORMAT, "t": loop.t, "steps": loop.steps, "dt": sim.dt,
             "n_snapshots": len(rec.snapshots), "written": time.time(), "stage": stage,
-            "params": sim.params.describe()}
+            "params": sim.params.to_dict()}
     arrays["meta"] = _bytes(json.dumps(meta).encode())
-    arrays["params_pickle"] = _bytes(pickle.dumps(sim.params))
     arrays["checksum"] = _bytes(_checksum(arrays).encode())
 
     folder = Path(folder)
@@ -117,7 +127,10 @@ def load(path) -> dict:
     Raises
     ------
     CheckpointError
-        When the file is unreadable, truncated or fails its checksum.
+        When the file is unreadable, truncated or fails its checksum, was written by an older
+        skfric (format 1, which pickled its parameters: never unpickled here), or holds
+        parameters that cannot be rebuilt (for example a friction law that is not
+        registered in this process).
     """
     path = Path(path)
     try:
@@ -125,15 +138,29 @@ def load(path) -> dict:
             arrays = {k: f[k] for k in f.files}
     except Exception as err:  # zipfile, OSError, ValueError: all mean "not a good file"
         raise CheckpointError(f"checkpoint {path} is unreadable or truncated ({err})") from err
+    if _LEGACY_PICKLE in arrays:
+        raise _legacy_error(path)
     stored = arrays.pop("checksum", None)
     if stored is None or bytes(stored).decode() != _checksum(arrays):
         raise CheckpointError(f"checkpoint {path} fails its checksum (corrupted)")
     meta = json.loads(bytes(arrays.pop("meta")).decode())
+    if meta.get("format") == 1:
+        raise _legacy_error(path)
     if meta.get("format") != FORMAT:
         raise CheckpointError(f"checkpoint {path} has format {meta.get('format')}, "
                               f"this skfric reads format {FORMAT}")
-    params = pickle.loads(bytes(arrays.pop("params_pickle")))
+    try:
+        params = SimulationParams.from_dict(meta["params"])
+    except (KeyError, ValueError) as err:
+        raise CheckpointError(f"checkpoint {path}: its parameters cannot be rebuilt ({err})") \
+            from err
     return {"meta": meta, "params": params, **arrays}
+
+
+def _legacy_error(path) -> CheckpointError:
+    return CheckpointError(f"checkpoint {path} was written by an older skfric: format 1 stored "
+                           "its parameters pickled, which this version refuses to load; rerun "
+                           "the case")
 
 
 def files(folder) -> list[Path]:
@@ -180,7 +207,7 @@ def restore(sim, data: dict) -> dict:
         When the checkpoint belongs to other parameters or another time step.
     """
     meta = data["meta"]
-    mine, theirs = sim.params.describe(), meta["params"]
+    mine, theirs = sim.params.to_dict(), meta["params"]
     changed = sorted(k for k in set(mine) | set(theirs)
                      if k not in EXTENDABLE and mine.get(k) != theirs.get(k))
     if changed:

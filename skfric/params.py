@@ -9,7 +9,11 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 
+import numpy as np
+
+import laws
 from laws import FrictionLaw, VelocityWeakening
 
 _WHOLE_TOL = 1e-9
@@ -24,14 +28,36 @@ INTEGRATORS = ("explicit", "implicit")
 MAX_DT_FACTOR = 1000.0
 
 
-def _positive(name: str, value: float) -> None:
-    if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+def _is_real(value) -> bool:
+    """A real number: Python or numpy ints and floats, not bool (a flag is no quantity)."""
+    return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
+
+
+def _positive(name: str, value) -> float:
+    """``value`` as a Python float, or ``ValueError`` unless it is a finite number ``> 0``."""
+    if not (_is_real(value) and math.isfinite(value) and value > 0):
         raise ValueError(f"{name} = {value!r} is outside the allowed range (0, inf)")
+    return float(value)
 
 
-def _nonnegative(name: str, value: float) -> None:
-    if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+def _nonnegative(name: str, value) -> float:
+    """``value`` as a Python float, or ``ValueError`` unless it is a finite number ``>= 0``."""
+    if not (_is_real(value) and math.isfinite(value) and value >= 0):
         raise ValueError(f"{name} = {value!r} is outside the allowed range [0, inf)")
+    return float(value)
+
+
+def _finite(name: str, value) -> float:
+    """``value`` as a Python float, or ``ValueError`` unless it is a finite number."""
+    if not (_is_real(value) and math.isfinite(value)):
+        raise ValueError(f"{name} = {value!r} is outside the allowed range (-inf, inf)")
+    return float(value)
+
+
+def _store(obj, **values) -> None:
+    """Set fields of a frozen dataclass (its validated, normalised values)."""
+    for name, value in values.items():
+        object.__setattr__(obj, name, value)
 
 
 def whole_cells(name: str, length: float, dx: float) -> int:
@@ -62,7 +88,7 @@ class Geometry:
 
     def __post_init__(self):
         for name in ("L", "W", "H", "dx"):
-            _positive(name, getattr(self, name))
+            _store(self, **{name: _positive(name, getattr(self, name))})
         for name in ("L", "W", "H"):
             whole_cells(name, getattr(self, name), self.dx)
 
@@ -101,12 +127,11 @@ class Material:
     eta2: float = 2.0
 
     def __post_init__(self):
-        _positive("E", self.E)
-        _positive("rho", self.rho)
-        if not (isinstance(self.nu, (int, float)) and -1.0 < self.nu < 0.5):
+        _store(self, E=_positive("E", self.E), rho=_positive("rho", self.rho),
+               eta1=_nonnegative("eta1", self.eta1), eta2=_nonnegative("eta2", self.eta2))
+        if not (_is_real(self.nu) and -1.0 < self.nu < 0.5):
             raise ValueError(f"nu = {self.nu!r} is outside the allowed range (-1, 0.5)")
-        _nonnegative("eta1", self.eta1)
-        _nonnegative("eta2", self.eta2)
+        _store(self, nu=float(self.nu))
 
     @property
     def lame(self) -> tuple[float, float]:
@@ -144,10 +169,12 @@ class Loading:
     rod_z: float | None = None
 
     def __post_init__(self):
-        _positive("p_ext", self.p_ext)
-        _positive("v_rod", self.v_rod)
+        _store(self, p_ext=_positive("p_ext", self.p_ext), v_rod=_positive("v_rod", self.v_rod))
         if self.rod_side is not None:
-            _positive("rod_side", self.rod_side)
+            _store(self, rod_side=_positive("rod_side", self.rod_side))
+        for name in ("rod_x", "rod_z"):  # their range depends on the block: see rod()
+            if getattr(self, name) is not None:
+                _store(self, **{name: _finite(name, getattr(self, name))})
 
     def rod(self, geometry: Geometry) -> tuple[float, float, float]:
         """``(side, x_centre, z_centre)`` of the rod, validated against the block."""
@@ -213,13 +240,14 @@ class Numerics:
 
     def __post_init__(self):
         if self.dt is not None:
-            _positive("dt", self.dt)
-        if not (isinstance(self.safety, (int, float)) and 0 < self.safety <= 1):
+            _store(self, dt=_positive("dt", self.dt))
+        if not (_is_real(self.safety) and 0 < self.safety <= 1):
             raise ValueError(f"safety = {self.safety!r} is outside the allowed range (0, 1]")
+        _store(self, safety=float(self.safety))
         if self.record_du is not None:
-            _positive("record_du", self.record_du)
-        _positive("relax_v_tol", self.relax_v_tol)
-        _positive("relax_t_max", self.relax_t_max)
+            _store(self, record_du=_positive("record_du", self.record_du))
+        _store(self, relax_v_tol=_positive("relax_v_tol", self.relax_v_tol),
+               relax_t_max=_positive("relax_t_max", self.relax_t_max))
         if self.operator not in OPERATORS:
             raise ValueError(f"operator = {self.operator!r} is not one of {', '.join(OPERATORS)}")
         if self.integrator not in INTEGRATORS:
@@ -227,13 +255,14 @@ class Numerics:
                              f"{', '.join(INTEGRATORS)}")
         if self.integrator == "implicit":
             f = self.dt_factor
-            if not (isinstance(f, (int, float)) and 1.0 < f <= MAX_DT_FACTOR):
+            if not (_is_real(f) and 1.0 < f <= MAX_DT_FACTOR):
                 raise ValueError(f"dt_factor = {f!r} is outside the allowed range "
                                  f"(1, {MAX_DT_FACTOR:g}] (integrator='implicit' needs it: "
                                  "the step as a multiple of the explicit stable step)")
             if self.dt is not None:
                 raise ValueError(f"dt = {self.dt!r} is for the explicit integrator; give "
                                  "dt_factor with integrator='implicit'")
+            _store(self, dt_factor=float(f))
         elif self.dt_factor is not None:
             raise ValueError(f"dt_factor = {self.dt_factor!r} is only for "
                              "integrator='implicit'")
@@ -269,17 +298,17 @@ class SimulationParams:
     stop_after_events: int | None = None
 
     def __post_init__(self):
-        if self.stop_after_events is not None and not (
-                isinstance(self.stop_after_events, int)
-                and not isinstance(self.stop_after_events, bool) and self.stop_after_events >= 1):
-            raise ValueError(f"stop_after_events = {self.stop_after_events!r} is outside the "
-                             "allowed range: integers >= 1 or None")
+        n = self.stop_after_events
+        if n is not None:
+            if not (isinstance(n, numbers.Integral) and not isinstance(n, (bool, np.bool_))
+                    and n >= 1):
+                raise ValueError(f"stop_after_events = {n!r} is outside the allowed range: "
+                                 "integers >= 1 or None")
+            _store(self, stop_after_events=int(n))
         if not isinstance(self.law, FrictionLaw):
             raise ValueError(f"law = {self.law!r} must be a laws.FrictionLaw instance")
-        _positive("u_end", self.u_end)
-        for u in self.snapshot_u:
-            _nonnegative("snapshot_u", u)
-        object.__setattr__(self, "snapshot_u", tuple(float(u) for u in self.snapshot_u))
+        _store(self, u_end=_positive("u_end", self.u_end),
+               snapshot_u=tuple(_nonnegative("snapshot_u", u) for u in self.snapshot_u))
         self.loading.rod(self.geometry)  # validates the rod against the block
 
     @property
@@ -289,21 +318,56 @@ class SimulationParams:
         return self.geometry.dx / 5000 if n.record_du is None else n.record_du
 
     def replace(self, **changes) -> "SimulationParams":
-        """A copy with fields replaced; nested fields as ``geometry__L=2`` (validated again)."""
+        """A copy with fields replaced, validated again.
+
+        Parameters
+        ----------
+        **changes
+            Top-level fields (``u_end=0.02``) or fields of a part, written
+            ``PART__FIELD`` (``geometry__L=2``, ``loading__p_ext=0.004``, ``law__mu_s=0.4``).
+
+        Raises
+        ------
+        ValueError
+            For an unknown field or part (naming it and listing the allowed ones), or an
+            invalid value.
+        """
+        top_names = _field_names(self)
         nested: dict[str, dict] = {}
         top = {}
         for key, val in changes.items():
-            if "__" in key:
-                part, field = key.split("__", 1)
-                nested.setdefault(part, {})[field] = val
-            else:
+            if "__" not in key:
+                if key not in top_names:
+                    raise ValueError(f"unknown parameter {key!r}; allowed: "
+                                     f"{', '.join(top_names)} (or PART__FIELD)")
                 top[key] = val
+                continue
+            part, field = key.split("__", 1)
+            if part not in _PARTS:
+                raise ValueError(f"unknown part {part!r} in {key!r}; allowed parts: "
+                                 f"{', '.join(_PARTS)}")
+            allowed = _field_names(top.get(part, getattr(self, part)))
+            if field not in allowed:
+                raise ValueError(f"unknown parameter {field!r} of {part} in {key!r}; "
+                                 f"allowed: {', '.join(allowed)}")
+            nested.setdefault(part, {})[field] = val
         for part, fields in nested.items():
-            top[part] = dataclasses.replace(getattr(self, part), **fields)
+            top[part] = dataclasses.replace(top.get(part, getattr(self, part)), **fields)
         return dataclasses.replace(self, **top)
 
-    def describe(self) -> dict:
-        """JSON-ready dictionary of all parameters (the law by name and parameters)."""
+    def to_dict(self) -> dict:
+        """JSON-ready dictionary of all parameters, as ``summary.json`` and checkpoints hold.
+
+        Returns
+        -------
+        dict
+            ``{"geometry": {...}, "material": {...}, "loading": {...}, "law": {...},
+            "numerics": {...}, "u_end": float, "snapshot_u": [float, ...],
+            "stop_after_events": int or None}``: each part's fields by name, the law as
+            :meth:`laws.FrictionLaw.describe` gives it (name and parameters). Only numbers,
+            strings, None and lists, so ``json.dumps`` takes it; :meth:`from_dict` rebuilds
+            the parameters from it.
+        """
         out = {}
         for f in dataclasses.fields(self):
             val = getattr(self, f.name)
@@ -314,3 +378,69 @@ class SimulationParams:
             else:
                 out[f.name] = list(val) if isinstance(val, tuple) else val
         return out
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "SimulationParams":
+        """The parameters a :meth:`to_dict` dictionary describes (inverse of ``to_dict``).
+
+        Parameters
+        ----------
+        d : dict
+            As :meth:`to_dict` writes it, possibly through JSON (``summary.json``, a
+            checkpoint). Fields left out keep their defaults, so a file written before a
+            field existed still reads. The law is rebuilt by its registered name
+            (:func:`laws.from_dict`), per-node array parameters included.
+
+        Returns
+        -------
+        SimulationParams
+            ``SimulationParams.from_dict(p.to_dict()) == p``.
+
+        Raises
+        ------
+        ValueError
+            For an unknown entry (naming it and listing the allowed ones), an unknown law, or
+            an invalid value.
+        """
+        if not isinstance(d, dict):
+            raise ValueError(f"parameters = {d!r} must be a dict as to_dict() writes it")
+        allowed = _field_names(cls)
+        unknown = sorted(set(d) - set(allowed))
+        if unknown:
+            raise ValueError(f"unknown parameter(s) {', '.join(map(repr, unknown))}; "
+                             f"allowed: {', '.join(allowed)}")
+        kwargs = {}
+        for name, value in d.items():
+            if name == "law":
+                kwargs[name] = laws.from_dict(value)
+            elif name in _PART_CLASSES:
+                kwargs[name] = _part_from_dict(name, value)
+            elif name == "snapshot_u":
+                kwargs[name] = tuple(value)
+            else:
+                kwargs[name] = value
+        return cls(**kwargs)
+
+
+#: Parts of :class:`SimulationParams` that :meth:`SimulationParams.replace` reaches into as
+#: ``PART__FIELD``.
+_PARTS = ("geometry", "material", "loading", "law", "numerics")
+
+_PART_CLASSES = {"geometry": Geometry, "material": Material, "loading": Loading,
+                 "numerics": Numerics}
+
+
+def _field_names(obj) -> tuple[str, ...]:
+    return tuple(f.name for f in dataclasses.fields(obj))
+
+
+def _part_from_dict(part: str, d) -> object:
+    cls = _PART_CLASSES[part]
+    allowed = _field_names(cls)
+    if not isinstance(d, dict):
+        raise ValueError(f"{part} = {d!r} must be a dict of its fields: {', '.join(allowed)}")
+    unknown = sorted(set(d) - set(allowed))
+    if unknown:
+        raise ValueError(f"unknown parameter(s) {', '.join(map(repr, unknown))} of {part}; "
+                         f"allowed: {', '.join(allowed)}")
+    return cls(**d)

@@ -7,12 +7,13 @@
   ``V_rod = 2.83e-5``, ``eta1 = 1.41`` (``eta2 = eta1``), ``v_c = 4.81e-4``; the rest as above.
 
 The default case is the paper's Fig. 2(a): ``L/H = 1``, ``W/H = 2``, ``P_ext/E = 0.006``,
-here at ``dx = H/10`` (the paper uses ``H/40``).
+here at ``dx = H/10`` (the paper uses ``H/40``), pushed to ``U = DEFAULT_U_END``: what
+``preset()``, :func:`default_params` and ``skfric run`` without flags run.
 """
 
 from __future__ import annotations
 
-
+import laws
 from laws import VelocityWeakening
 from laws.spec import VE_OVER_VROD  # v_e / V_rod of the paper's regularised static friction
 
@@ -25,10 +26,15 @@ _VALUES = {
 
 PRESETS = tuple(_VALUES)
 
+#: Default final rod displacement of the default case: just past the first bulk slip
+#: (measured at dx = H/10: first peak mu_M = 0.2606 at U = 0.0299, the drop is over by
+#: U = 0.0302; the second peak, 0.2837, comes at U = 0.0572).
+DEFAULT_U_END = 0.032
+
 
 def preset(name: str = "iwashita2023", *, L: float = 1.0, W: float = 2.0, H: float = 1.0,
            dx: float = 0.1, p_ext: float = 0.006, v_rod: float | None = None,
-           law=None, u_end: float = 0.01, numerics: Numerics | None = None,
+           law=None, u_end: float = DEFAULT_U_END, numerics: Numerics | None = None,
            snapshot_u=(), stop_after_events: int | None = None) -> SimulationParams:
     """Parameters of a named preset, with the block and the load chosen by the caller.
 
@@ -42,15 +48,30 @@ def preset(name: str = "iwashita2023", *, L: float = 1.0, W: float = 2.0, H: flo
     v_rod : float or None
         Rod speed; None takes the preset's. The law's ``v_e`` follows ``0.025 v_rod``.
     u_end, snapshot_u, stop_after_events
-        See :class:`skfric.params.SimulationParams`.
-    law : laws.FrictionLaw or None
-        None takes the preset's velocity-weakening law.
+        See :class:`skfric.params.SimulationParams`; ``u_end`` defaults to
+        :data:`DEFAULT_U_END`, just past the first bulk slip of the default case.
+    law : laws.FrictionLaw, str or None
+        A law, a law spec such as ``"coulomb:mu_s=0.38,mu_k=0.1"`` (:func:`laws.from_spec`,
+        with this run's ``v_rod``), or None for the preset's velocity-weakening law.
+    numerics : Numerics or None
+        None takes the defaults of :class:`skfric.params.Numerics`.
+
+    Returns
+    -------
+    SimulationParams
+
+    Raises
+    ------
+    ValueError
+        For an unknown preset or law spec, or an invalid value (naming it).
     """
     if name not in _VALUES:
         raise ValueError(f"preset = {name!r} is not one of {', '.join(PRESETS)}")
     values = _VALUES[name]
     v_rod = values["v_rod"] if v_rod is None else v_rod
-    if law is None:
+    if isinstance(law, str):
+        law = laws.from_spec(law, v_rod=v_rod)
+    elif law is None:
         law = VelocityWeakening(mu_s=0.38, mu_k=0.1, v_c=values["v_c"], v_e=VE_OVER_VROD * v_rod)
     return SimulationParams(
         geometry=Geometry(L=L, W=W, H=H, dx=dx),
@@ -65,8 +86,13 @@ def preset(name: str = "iwashita2023", *, L: float = 1.0, W: float = 2.0, H: flo
 
 
 def default_params() -> SimulationParams:
-    """The default case of ``skfric run``."""
-    return preset()
+    """The default case of ``skfric run``: the paper's Fig. 2(a) block at ``dx = H/10``.
+
+    Preset ``iwashita2023``, ``L = 1``, ``W = 2``, ``H = 1``, ``dx = 0.1``,
+    ``p_ext = 0.006``, ``u_end =`` :data:`DEFAULT_U_END` (dimensionless units).
+    """
+    return preset("iwashita2023", L=1.0, W=2.0, H=1.0, dx=0.1, p_ext=0.006,
+                  u_end=DEFAULT_U_END)
 
 
-__all__ = ["preset", "default_params", "PRESETS", "VE_OVER_VROD"]
+__all__ = ["preset", "default_params", "PRESETS", "VE_OVER_VROD", "DEFAULT_U_END"]

@@ -253,7 +253,7 @@ class Simulation:
             "step_us": 1e6 * loop_s / steps if steps else None,
             "ns_per_dof_step": 1e9 * loop_s / (steps * ndof) if steps else None,
             "resumed_from": str(self.resumed_from) if self.resumed_from else None,
-            "params": self.params.describe(),
+            "params": self.params.to_dict(),
             "versions": versions(),
         }
         interface = {"x": self.block.bottom_xy[:, 0], "y": self.block.bottom_xy[:, 1],

@@ -444,8 +444,10 @@ def test_to_spec_round_trips(law):
 
 
 def test_registry_and_spec_names_cover_every_law():
-    assert set(laws.REGISTRY) == {"velocity-weakening", "coulomb", "constant", "rate-state"}
-    assert laws.REGISTRY["rate-state"] is RateState
+    registered = laws.registered()
+    assert {"velocity-weakening", "coulomb", "constant", "rate-state", "otsuki2013"} \
+        <= set(registered)
+    assert registered["rate-state"] is RateState and registered["otsuki2013"] is otsuki2013
     for name in laws.spec_names():
         assert isinstance(laws.from_spec(name, v_rod=2e-5), laws.FrictionLaw)
         assert name in laws.spec_help()

@@ -65,13 +65,13 @@ def test_presets_differ_by_the_author_correction():
         assert (p.law.mu_s, p.law.mu_k) == (0.38, 0.1)
 
 
-def test_params_are_frozen_and_describe_to_json():
+def test_params_are_frozen_and_to_dict_is_json():
     import dataclasses
     import json
     p = skfric.preset()
     with pytest.raises(dataclasses.FrozenInstanceError):
         p.geometry.L = 3.0
-    text = json.dumps(p.describe())
+    text = json.dumps(p.to_dict())
     assert '"velocity-weakening"' in text
     q = p.replace(geometry__L=2.0, u_end=0.5)
     assert q.geometry.L == 2.0 and q.u_end == 0.5 and p.geometry.L == 1.0
