@@ -6,7 +6,9 @@ The law is exponential velocity weakening with exact static friction,
 
 defined below in a few dozen lines: a frozen dataclass deriving from ``laws.FrictionLaw`` and
 a slip kernel compiled with ``laws.slip_kernel``. Nothing in ``skfric`` or ``laws`` changes;
-the run takes the law like any built-in one.
+the run takes the law like any built-in one. (To name it in a spec, on the command line or in a
+sweep, register it: ``laws.register(ExponentialWeakening)``, or an entry point of the group
+``skfric.laws``; see docs/laws.md, "Using your law by name".)
 
 Run ``python examples/custom_law.py`` (about 10 s) to write ``custom_law.png``: F_T/F_N
 against the rod displacement U, beside the law's mu(v).

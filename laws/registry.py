@@ -83,7 +83,9 @@ def register(obj, name: str | None = None):
         For an object that is neither a law class nor callable, a name that is empty or
         contains one of ``: , =`` or white space, a class registered under another name than
         its own, or a name already taken by a different object. Registering the same object
-        under the same name again does nothing.
+        under the same name again does nothing; a new definition from the same module and
+        with the same qualified name (a module imported again, e.g. by ``importlib.reload``)
+        replaces the old one.
     """
     if not (_is_law_class(obj) or (callable(obj) and not isinstance(obj, type))):
         raise ValueError(f"law = {obj!r} must be a laws.FrictionLaw subclass or a function "
@@ -100,7 +102,7 @@ def register(obj, name: str | None = None):
                          f"{obj.name!r} of {obj.__qualname__}; a law class is registered "
                          "under its own name")
     taken = _LAWS.get(key)
-    if taken is not None and taken is not obj:
+    if taken is not None and taken is not obj and not _redefinition(taken, obj):
         raise ValueError(f"law name {key!r} is already registered for {_qualname(taken)}; "
                          f"choose another name for {_qualname(obj)}")
     _LAWS[key] = obj
@@ -139,6 +141,13 @@ def registered() -> dict:
 def is_law_class(obj) -> bool:
     """True for a :class:`laws.FrictionLaw` subclass, False for a factory."""
     return _is_law_class(obj)
+
+
+def _redefinition(old, new) -> bool:
+    """True when ``new`` is ``old`` defined again (its module executed a second time)."""
+    def where(obj):
+        return (getattr(obj, "__module__", None), getattr(obj, "__qualname__", None))
+    return where(old) == where(new) and None not in where(new)
 
 
 def _qualname(obj) -> str:

@@ -1,6 +1,8 @@
 """Checkpoint/restart: a killed run resumes bit for bit; bad checkpoints are detected."""
 
+import json
 import os
+import pickle
 import signal
 import subprocess
 import sys
@@ -9,7 +11,7 @@ import time
 import numpy as np
 import pytest
 
-from skfric import Simulation, checkpoint
+from skfric import Simulation, SimulationParams, checkpoint
 from skfric.checkpoint import CheckpointError, Checkpointer
 from skfric.results import Result
 
@@ -185,3 +187,89 @@ def test_a_resumed_run_may_go_further_than_its_u_end(checkpointed):
         np.testing.assert_array_equal(extended.series[name], fresh.series[name], err_msg=name)
     np.testing.assert_array_equal(extended.interface["U"], fresh.interface["U"])
     assert extended.series["U"][-1] >= 1.5e-3 > result.series["U"][-1]
+
+
+# ------------------------------------------------------------------ no pickles
+
+class _Payload:
+    """Unpickling this object creates a file: proof that something was unpickled."""
+
+    def __init__(self, marker):
+        self.marker = str(marker)
+
+    def __reduce__(self):
+        return (open, (self.marker, "w"))
+
+
+def _rewrite(path, target, edit):
+    """Copy checkpoint ``path`` to ``target`` with ``edit(arrays, meta)`` applied, the
+    checksum recomputed (as a valid file of that layout would have it)."""
+    with np.load(path, allow_pickle=False) as f:
+        arrays = {k: f[k] for k in f.files}
+    arrays.pop("checksum")
+    meta = json.loads(bytes(arrays["meta"]).decode())
+    edit(arrays, meta)
+    arrays["meta"] = np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8)
+    arrays["checksum"] = np.frombuffer(checkpoint._checksum(arrays).encode(), dtype=np.uint8)
+    with open(target, "wb") as fh:
+        np.savez(fh, **arrays)
+    return target
+
+
+def _old_way(marker):
+    def edit(arrays, meta):
+        meta["format"] = 1
+        arrays["params_pickle"] = np.frombuffer(pickle.dumps(_Payload(marker)),
+                                                dtype=np.uint8)
+    return edit
+
+
+@pytest.mark.parametrize("edit", ["format-1 with pickle", "pickle only", "format 1 only"])
+def test_an_old_format_checkpoint_is_refused_without_unpickling(checkpointed, tmp_path, edit):
+    """Format 1 unpickled 'params_pickle': loading someone else's checkpoint could run any
+    code. Such a file must give a clear CheckpointError and never be unpickled."""
+    folder, written, _ = checkpointed
+    marker = tmp_path / "unpickled"
+    edits = {"format-1 with pickle": _old_way(marker),
+             "pickle only": lambda a, m: a.update(params_pickle=np.frombuffer(
+                 pickle.dumps(_Payload(marker)), dtype=np.uint8)),
+             "format 1 only": lambda a, m: m.update(format=1)}
+    ckpts = tmp_path / "checkpoints"
+    ckpts.mkdir()
+    old = _rewrite(written[-1], ckpts / written[-1].name, edits[edit])
+    message = ("written by an older skfric: format 1 stored its parameters pickled, which this "
+               "version refuses to load; rerun the case")
+    with pytest.raises(CheckpointError, match=message):
+        checkpoint.load(old)
+    with pytest.warns(RuntimeWarning), pytest.raises(CheckpointError, match=message):
+        Simulation.resume(tmp_path)
+    assert not marker.exists()
+
+
+def test_a_checkpoint_holds_no_pickle_and_its_parameters_as_json(checkpointed):
+    """Checkpoints stored the parameters pickled; now every entry loads with
+    allow_pickle=False and the parameters are the JSON dictionary of to_dict()."""
+    folder, written, result = checkpointed
+    with np.load(written[-1], allow_pickle=False) as f:
+        assert "params_pickle" not in f.files
+        entries = {k: f[k] for k in f.files}  # raises if any entry needed a pickle
+    assert all(a.dtype != object for a in entries.values())
+    meta = json.loads(bytes(entries["meta"]).decode())
+    assert meta["format"] == checkpoint.FORMAT == 2
+    data = checkpoint.load(written[-1])
+    assert data["params"].to_dict() == meta["params"] == result.summary["params"]
+    assert data["params"] == SimulationParams.from_dict(result.summary["params"])
+
+
+def test_a_checkpoint_of_an_unregistered_law_gives_a_checkpoint_error(checkpointed, tmp_path):
+    """Parameters that cannot be rebuilt (a law unknown in this process) must be a clear
+    CheckpointError, not a crash in the middle of resuming."""
+    folder, written, _ = checkpointed
+
+    def edit(arrays, meta):
+        meta["params"]["law"] = {"name": "not-installed", "mu_s": 0.3}
+
+    bad = _rewrite(written[-1], tmp_path / written[-1].name, edit)
+    with pytest.raises(CheckpointError, match="cannot be rebuilt .unknown friction law "
+                                              "'not-installed'"):
+        checkpoint.load(bad)

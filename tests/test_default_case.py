@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import skfric
-from skfric.cli import DEFAULT_U_END
+from skfric.presets import DEFAULT_U_END
 
 
 @pytest.mark.slow
