@@ -3,6 +3,11 @@
 Units are free but consistent; the paper's dimensionless choice is ``H = rho = E = 1`` (time
 unit ``H sqrt(rho/E)``, speed unit ``sqrt(E/rho)``, stress unit ``E``). Every invalid value
 raises ``ValueError`` naming the parameter, its value and the allowed range.
+
+A number may be any real number (Python or numpy ints and floats, not bool); it is stored as a
+Python float (an int for counts such as ``stop_after_events``), so that
+:meth:`SimulationParams.to_dict` is plain JSON and :meth:`SimulationParams.from_dict`
+rebuilds equal parameters from it.
 """
 
 from __future__ import annotations
