@@ -17,11 +17,6 @@ from .arglist import ListArg
 from .params import INTEGRATORS
 from .analysis import theory_cli
 
-#: Default final rod displacement of ``skfric run``: just past the first bulk slip of the
-#: default case (measured at dx = H/10: first peak mu_M = 0.2606 at U = 0.0299, the drop is
-#: over by U = 0.0302; the second peak, 0.2837, comes at U = 0.0572).
-DEFAULT_U_END = 0.032
-
 #: Flags of ``skfric run`` that set a parameter: flag dest -> where it goes (``preset``'s
 #: keyword, or ``numerics`` for a :class:`skfric.params.Numerics` field).
 _PRESET_FLAGS = ("L", "W", "H", "dx", "p_ext", "v_rod", "law", "u_end", "stop_after_events",
@@ -63,7 +58,7 @@ def _add_run_parser(sub) -> None:
                             "their defaults: " + "; ".join(laws.spec_help().splitlines()))
     stages = run.add_argument_group("how far, and what to record")
     stages.add_argument("--u-end", type=float, default=None,
-                        help=f"final rod displacement U (default {DEFAULT_U_END:g})")
+                        help=f"final rod displacement U (default {presets.DEFAULT_U_END:g})")
     stages.add_argument("--stop-after-events", type=int, default=None, metavar="N",
                         help="stop before --u-end once N stick-slip events are over")
     stages.add_argument("--snapshot-u", action=ListArg, kind=float, default=None, metavar="U",
@@ -147,11 +142,6 @@ def _snapshots_every(du: float, u_end: float) -> tuple[float, ...]:
     return tuple(du * k for k in range(1, int(u_end / du + 1e-9) + 1))
 
 
-def _law(spec: str, v_rod: float):
-    from laws import from_spec
-    return from_spec(spec, v_rod=v_rod)
-
-
 def _law_text(law) -> str:
     from laws import to_spec
     try:
@@ -166,13 +156,10 @@ def _params_from_args(given: dict):
     from .params import Numerics
     name = given.get("preset", "iwashita2023")
     kwargs = {k: given[k] for k in _PRESET_FLAGS if k in given}
-    kwargs.setdefault("u_end", DEFAULT_U_END)
-    if "law" in kwargs:
-        v_rod = kwargs.get("v_rod") or presets.preset(name).loading.v_rod
-        kwargs["law"] = _law(kwargs["law"], v_rod)
     if "snapshot_du" in given:
+        u_end = kwargs.get("u_end", presets.DEFAULT_U_END)
         kwargs["snapshot_u"] = (tuple(kwargs.get("snapshot_u", ()))
-                                + _snapshots_every(given["snapshot_du"], kwargs["u_end"]))
+                                + _snapshots_every(given["snapshot_du"], u_end))
     numerics = Numerics(**{k: given[k] for k in _NUMERICS_FLAGS if k in given})
     return presets.preset(name, numerics=numerics, **kwargs)
 
@@ -244,7 +231,7 @@ def _resume_params(args, given: dict, stored):
             continue
         flag = "--" + key.replace("_", "-")
         if key == "law":
-            same = _law(value, load.v_rod).describe() == stored.law.describe()
+            same = laws.from_spec(value, v_rod=load.v_rod) == stored.law
             have = _law_text(stored.law)
         elif key == "preset":
             same = presets.preset(value).material == stored.material

@@ -117,7 +117,7 @@ def _parsed_params(argv):
 def test_each_run_flag_reaches_its_parameter(argv, path, value):
     """Catches a flag that is parsed but never reaches the parameters (or reaches the wrong
     one)."""
-    d = _parsed_params(argv).describe()
+    d = _parsed_params(argv).to_dict()
     for key in path:
         d = d[key]
     assert d == pytest.approx(value, rel=1e-12) if not isinstance(value, str) else d == value
@@ -126,8 +126,7 @@ def test_each_run_flag_reaches_its_parameter(argv, path, value):
 def test_no_flags_is_the_library_default_case():
     """Catches a command line whose defaults drift from the library's default case."""
     from skfric import default_params
-    assert _parsed_params([]).describe() == default_params().replace(
-        u_end=_parsed_params([]).u_end).describe()
+    assert _parsed_params([]) == default_params()
 
 
 def test_skfric_run_gives_the_series_of_skfric_run_with_the_same_parameters(tmp_path):
