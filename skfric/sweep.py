@@ -7,41 +7,63 @@ sweep folder::
     SWEEP/sweep.csv           one row per case (parameters, status, mu_M, A_c/A_0, wall
                               time, error), rewritten atomically whenever a case ends
     SWEEP/cases/NAME/         the case's result folder (summary.json, timeseries.npz, ...),
-                              its checkpoints/, progress.json while it runs, failed.json
-                              when it failed
+                              case.json (its settings, their key and the full parameter
+                              description), its checkpoints/, progress.json while it runs,
+                              failed.json when it failed
 
-Every case runs in :func:`run_case` on a worker: a finished case (``summary.json`` with
-status ``completed``, or ``failed.json``) is skipped, an unfinished one resumes from its
-newest good checkpoint, a new one starts from scratch. So running the same sweep again does
-no work twice, and a worker that dies costs only the steps since the last checkpoint: dask
-reschedules its case on another worker (up to ``retries`` times) and the case resumes. A case
-that raises (invalid parameters, a blow-up) is recorded as failed with its error and the
-others go on.
+A case folder is named by the settings that vary, so the folder alone does not say what was
+computed in it: ``case.json`` does. Its key is the SHA-256 of the case's full parameter
+description without the parameters a run may extend on resume
+(:data:`skfric.checkpoint.EXTENDABLE`: ``u_end``, ``stop_after_events``, ``snapshot_u``).
+Before any work, :func:`run_sweep` builds every case's parameters (an invalid value raises
+:class:`ValueError` at once) and compares each folder with what is asked
+(:func:`case_state`):
+
+* same key, completed, and its ``u_end`` / ``stop_after_events`` / snapshots cover what is
+  asked: skipped;
+* same key but asked to go further (a larger ``u_end``, more events, later snapshots), or an
+  unfinished run: resumed from its newest checkpoint (a completed run ends with one);
+* same key and failed: skipped, unless ``retry_failed`` (then resumed from its checkpoint, if
+  it has one);
+* another key and failed: the cause was changed, so it is deleted and run again;
+* another key (or no key: a folder of an earlier skfric) otherwise: the sweep refuses with
+  :class:`StaleCasesError`, naming every differing setting, unless ``recompute=True``, which
+  deletes those cases and runs them again.
+
+Every case runs in :func:`run_case` on a worker. A worker that dies costs only the steps
+since the last checkpoint: dask reschedules its case on another worker (up to ``retries``
+times) and the case resumes. A case that raises while it runs (a time step above the
+stability limit, a blow-up) is recorded as failed with its error and the others go on.
 
 The table is always rebuilt from the case folders (:func:`collect`), so it never disagrees
 with them. Any process that can read the sweep folder can follow the sweep: the workers
 write the current ``U`` of their case to ``progress.json``. On a cluster the sweep folder
-must be on a file system the workers share.
+must be on a file system the workers share, at the same path on every node: the workers
+get its absolute path.
 """
 
 from __future__ import annotations
 
 import csv
 import dataclasses
+import hashlib
 import itertools
 import json
 import math
 import os
+import shutil
 import time
 from collections.abc import Sequence
 from pathlib import Path
 
+from .checkpoint import EXTENDABLE
 from .results import _write_atomic
 
 #: Case settings a sweep may vary: keyword arguments of :func:`skfric.presets.preset`, plus
 #: ``preset`` (its name), ``law`` (a :func:`laws.from_spec` string), ``dt``, ``record_du``,
 #: ``integrator`` and ``dt_factor`` (:class:`skfric.params.Numerics`) and ``snapshot_du``
-#: (snapshots every ``snapshot_du`` of ``U`` up to ``u_end``).
+#: (snapshots every ``snapshot_du`` of ``U`` up to ``u_end``). A setting a case does not
+#: give keeps the preset's default.
 SETTINGS = ("preset", "L", "W", "H", "dx", "p_ext", "v_rod", "u_end", "stop_after_events",
             "law", "dt", "record_du", "snapshot_du", "integrator", "dt_factor")
 
@@ -105,6 +127,25 @@ class Case:
             snapshot_u = tuple(snapshot_du * k for k in range(1, int(u_end / snapshot_du) + 1))
         return presets.preset(name, law=law, numerics=numerics, snapshot_u=snapshot_u, **s)
 
+    def key(self) -> str:
+        """The key of the case's settings (see :func:`settings_key`)."""
+        return settings_key(self.params().describe())
+
+
+def settings_key(description: dict) -> str:
+    """SHA-256 of a parameter description without the parameters a resume may extend.
+
+    Two runs with the same key differ at most in ``u_end``, ``stop_after_events`` and
+    ``snapshot_u`` (:data:`skfric.checkpoint.EXTENDABLE`), so one can continue the other.
+
+    Parameters
+    ----------
+    description : dict
+        ``SimulationParams.describe()``.
+    """
+    fixed = {k: v for k, v in description.items() if k not in EXTENDABLE}
+    return hashlib.sha256(json.dumps(fixed, sort_keys=True).encode()).hexdigest()
+
 
 def case_name(settings: dict) -> str:
     """A readable folder name, e.g. ``L1_W2_P0.006``."""
@@ -129,6 +170,214 @@ def grid(values: dict[str, Sequence], fixed: dict | None = None) -> list[Case]:
     if len(set(names)) != len(names):
         raise ValueError("two cases of the sweep have the same settings")
     return cases
+
+
+def check_cases(cases: Sequence[Case]) -> dict:
+    """Build every case's parameters now; return them by case name.
+
+    Raises
+    ------
+    ValueError
+        For the first case whose settings are invalid, naming the case, its settings and the
+        error; or for two cases of the same name.
+    """
+    names = [c.name for c in cases]
+    if len(set(names)) != len(names):
+        raise ValueError("two cases of the sweep have the same name")
+    params = {}
+    for case in cases:
+        try:
+            params[case.name] = case.params()
+        except ValueError as err:
+            given = ", ".join(f"{k} = {v!r}" for k, v in case.settings.items())
+            raise ValueError(f"invalid sweep case {case.name} ({given}): {err}") from None
+    return params
+
+
+# --------------------------------------------------------------------------- stored cases
+class StaleCasesError(ValueError):
+    """Case folders that hold runs of other settings than the ones asked.
+
+    Attributes
+    ----------
+    stale : list of (Case, CaseState)
+    """
+
+    def __init__(self, root, stale):
+        self.stale = stale
+        lines = [f"sweep folder {root} holds {len(stale)} case(s) computed with other "
+                 "settings than the ones asked:"]
+        for case, state in stale:
+            lines.append(f"  {case.name}: {state.reason}")
+        lines.append("Run again with --recompute (run_sweep(..., recompute=True)) to delete "
+                     "these cases and compute them again, or write the sweep to another --out "
+                     "folder.")
+        super().__init__("\n".join(lines))
+
+
+@dataclasses.dataclass(frozen=True)
+class CaseState:
+    """What a case folder holds, compared with what is asked.
+
+    Attributes
+    ----------
+    status : str
+        ``"pending"`` (nothing yet), ``"unfinished"`` (to resume: killed, or completed but
+        asked to go further), ``"completed"``, ``"failed"``, or ``"stale"`` (of other
+        settings: see ``reason``).
+    reason : str
+        Why a case is stale: the differing settings with their stored and asked values.
+    failed : bool
+        The folder records a failure (also when stale).
+    legacy : bool
+        The folder has no settings key (written by an earlier skfric).
+    """
+
+    status: str
+    reason: str = ""
+    failed: bool = False
+    legacy: bool = False
+
+
+def _read_json(path: Path) -> dict | None:
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+
+
+def _flatten(description: dict, prefix: str = "") -> dict:
+    out = {}
+    for k, v in description.items():
+        if isinstance(v, dict):
+            out.update(_flatten(v, f"{prefix}{k}."))
+        else:
+            out[prefix + k] = v
+    return out
+
+
+def _setting_name(path: str) -> str:
+    """``loading.p_ext`` -> ``p_ext``; law and material parameters keep their section."""
+    section, _, leaf = path.rpartition(".")
+    return path if section in ("law", "material") else leaf
+
+
+def differences(stored: dict, asked: dict) -> list[tuple[str, object, object]]:
+    """The settings in which two parameter descriptions differ, besides the extendable ones.
+
+    Returns
+    -------
+    list of (name, stored value, asked value)
+        None for a value one side does not have.
+    """
+    a = _flatten({k: v for k, v in stored.items() if k not in EXTENDABLE})
+    b = _flatten({k: v for k, v in asked.items() if k not in EXTENDABLE})
+    return [(_setting_name(k), a.get(k), b.get(k)) for k in sorted(set(a) | set(b))
+            if a.get(k) != b.get(k)]
+
+
+def _stale_reason(folder: Path, record: dict | None, asked: dict) -> str:
+    if record is None or "key" not in record:
+        stored = (_read_json(folder / "summary.json") or {}).get("params")
+        text = "written by an earlier skfric, without the key of its settings"
+        diffs = differences(stored, asked) if stored else []
+        if diffs:
+            text += "; " + _format_differences(diffs)
+        elif stored is None:
+            text += " (its settings are unknown)"
+        return text
+    return _format_differences(differences(record["params"], asked))
+
+
+def _format_differences(diffs) -> str:
+    return "; ".join(f"{name} stored {old!r}, asked {new!r}" for name, old, new in diffs)
+
+
+def case_state(case: Case, root, params=None) -> CaseState:
+    """Compare the folder of ``case`` with the case's settings.
+
+    Parameters
+    ----------
+    case : Case
+    root : path
+        The sweep folder.
+    params : SimulationParams or None
+        The case's parameters (built from ``case`` when None).
+    """
+    folder = Path(root) / "cases" / case.name
+    if not folder.is_dir() or not any(folder.iterdir()):
+        return CaseState("pending")
+    asked = (params or case.params()).describe()
+    record = _read_json(folder / "case.json")
+    failed = (folder / "failed.json").exists()
+    if record is None or record.get("key") != settings_key(asked):
+        return CaseState("stale", _stale_reason(folder, record, asked), failed=failed,
+                         legacy=record is None or "key" not in record)
+    if failed:
+        return CaseState("failed", failed=True)
+    summary = _read_json(folder / "summary.json")
+    if summary is None or summary.get("status") != "completed":
+        return CaseState("unfinished" if _has_checkpoint(folder) else "pending")
+    missed = _missed_snapshots(folder, summary, asked)
+    if missed:
+        return CaseState("stale", "snapshot_u: the stored run passed U = "
+                         + ", ".join(f"{u:g}" for u in missed) + " without a snapshot there "
+                         "(a resumed run can add snapshots only after its end)")
+    return CaseState("completed" if _covers(summary, asked) else "unfinished")
+
+
+def _has_checkpoint(folder: Path) -> bool:
+    return any((folder / "checkpoints").glob("ckpt-*.npz"))
+
+
+def _end_u(summary: dict) -> float:
+    return summary["steps"] * summary["dt"] * summary["params"]["loading"]["v_rod"]
+
+
+def _covers(summary: dict, asked: dict) -> bool:
+    """Whether a completed run went at least as far as the asked one would go.
+
+    A run ends at ``u_end`` or, earlier, once ``stop_after_events`` events are over. Where
+    this cannot be told from the parameters the answer is no: resuming a run that is already
+    far enough does no steps.
+    """
+    stored = summary["params"]
+    end_u = _end_u(summary)
+    by_u = end_u >= stored["u_end"] * (1 - 1e-12)  # else it stopped after its events
+    if end_u >= asked["u_end"] or (by_u and asked["u_end"] <= stored["u_end"]):
+        return True
+    stop, stop_asked = stored["stop_after_events"], asked["stop_after_events"]
+    return (not by_u and stop is not None and stop_asked is not None and stop_asked <= stop)
+
+
+def _missed_snapshots(folder: Path, summary: dict, asked: dict) -> list[float]:
+    """Asked snapshots at U the stored run has passed but did not take (a resume cannot)."""
+    end_u = _end_u(summary)
+    due = [u for u in asked["snapshot_u"] if u <= end_u]
+    if not due:
+        return []
+    import numpy as np
+    try:
+        with np.load(folder / "timeseries.npz") as f:
+            series_u = f["U"]
+        with np.load(folder / "interface.npz") as f:
+            taken = set(f["U"].tolist()) if "U" in f.files else set()
+    except (OSError, ValueError, KeyError):
+        return due
+    # a snapshot is taken at the first record at or past its U
+    at = np.searchsorted(series_u, due, side="left")
+    return [u for u, i in zip(due, at) if i >= len(series_u) or float(series_u[i]) not in taken]
+
+
+def write_case_record(folder, case: Case, params) -> None:
+    """Write ``case.json``: the case's settings, their key and the full description."""
+    description = params.describe()
+    record = {"name": case.name, "settings": case.settings, "key": settings_key(description),
+              "params": description}
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    _write_atomic(folder / "case.json",
+                  lambda p: p.write_text(json.dumps(record, indent=2) + "\n"))
 
 
 # --------------------------------------------------------------------------- one case
@@ -157,6 +406,9 @@ def run_case(case: Case, root, threads: int = 1, checkpoint_every_s: float = 60.
              checkpoint_every_steps: int | None = None) -> dict:
     """Run (or skip, or resume) one case in this process; return its table row.
 
+    A completed case that covers what is asked, a failed one and a stale one (see
+    :func:`case_state`) are left as they are; an unfinished one, or a completed one asked to
+    go further, resumes from its newest checkpoint; a new one starts from scratch.
     Errors of the case itself (invalid parameters, a blow-up, a relaxation that does not
     end, an unusable checkpoint) are caught, written to ``failed.json`` and returned as a
     failed row; the process dying is left to dask (which starts the case again).
@@ -166,17 +418,20 @@ def run_case(case: Case, root, threads: int = 1, checkpoint_every_s: float = 60.
     from .checkpoint import Checkpointer, files
     from .simulation import Simulation
 
-    folder = Path(root) / "cases" / case.name
-    row = table_row(case, Path(root))
-    if row["status"] in FINISHED:
-        return row
-    folder.mkdir(parents=True, exist_ok=True)
-    _write_atomic(folder / "case.json", lambda p: p.write_text(json.dumps(
-        dataclasses.asdict(case), indent=2) + "\n"))
-    numba.set_num_threads(max(1, min(int(threads), numba.config.NUMBA_NUM_THREADS)))
+    root = Path(root)
+    folder = root / "cases" / case.name
     t0 = time.perf_counter()
     try:
         params = case.params()
+    except ValueError as err:
+        _record_failure(folder, err, time.perf_counter() - t0)
+        return table_row(case, root)
+    state = case_state(case, root, params)
+    if state.status in FINISHED or state.status == "stale":
+        return table_row(case, root, params)
+    write_case_record(folder, case, params)
+    numba.set_num_threads(max(1, min(int(threads), numba.config.NUMBA_NUM_THREADS)))
+    try:
         if files(folder / "checkpoints"):
             sim = Simulation.resume(folder, params)  # a larger u_end extends the run
         else:
@@ -185,45 +440,58 @@ def run_case(case: Case, root, threads: int = 1, checkpoint_every_s: float = 60.
                               every_s=checkpoint_every_s)
         sim.run(out=folder, observers=[ProgressFile(folder)], checkpointer=writer)
     except Exception as err:  # noqa: BLE001 -- any error of the case fails the case only
-        failure = {"error": f"{type(err).__name__}: {err}", "wall_s": time.perf_counter() - t0}
-        _write_atomic(folder / "failed.json",
-                      lambda p: p.write_text(json.dumps(failure, indent=2) + "\n"))
+        _record_failure(folder, err, time.perf_counter() - t0)
     (folder / "progress.json").unlink(missing_ok=True)
-    return table_row(case, Path(root))
+    return table_row(case, root, params)
+
+
+def _record_failure(folder: Path, err: BaseException, wall_s: float | None = None) -> None:
+    folder.mkdir(parents=True, exist_ok=True)
+    failure = {"error": f"{type(err).__name__}: {err}", "wall_s": wall_s}
+    _write_atomic(folder / "failed.json",
+                  lambda p: p.write_text(json.dumps(failure, indent=2) + "\n"))
 
 
 # --------------------------------------------------------------------------- the table
-def table_row(case: Case, root: Path) -> dict:
-    """The ``sweep.csv`` row of a case, read from its folder."""
+def table_row(case: Case, root, params=None) -> dict:
+    """The ``sweep.csv`` row of a case, read from its folder.
+
+    The status is that of :func:`case_state`: a folder of other settings is ``stale`` and
+    shows none of its results.
+    """
+    root = Path(root)
     folder = root / "cases" / case.name
     row = {"case": case.name, **{k: case.settings.get(k) for k in SETTINGS}}
     row.update({k: None for k in RESULT_COLUMNS})
     row["folder"] = str(folder.relative_to(root))
-    failed = folder / "failed.json"
-    if failed.exists():
-        info = json.loads(failed.read_text())
-        row.update(status="failed", error=info["error"], wall_s=info.get("wall_s"))
-        return row
     try:
-        s = json.loads((folder / "summary.json").read_text())
-    except (OSError, ValueError):
-        has_ckpt = (folder / "checkpoints").is_dir() and any(
-            (folder / "checkpoints").glob("ckpt-*.npz"))
-        row["status"] = "unfinished" if has_ckpt else "pending"
+        state = case_state(case, root, params)
+    except ValueError as err:  # settings that do not make parameters
+        state = CaseState("failed", reason=str(err), failed=True)
+    row["status"] = state.status
+    if state.status == "stale":
+        row["error"] = state.reason
+        return row
+    if state.failed:
+        info = _read_json(folder / "failed.json") or {"error": state.reason}
+        row.update(error=info["error"], wall_s=info.get("wall_s"))
+        return row
+    s = _read_json(folder / "summary.json")
+    if s is None:
         return row
     first = s["events"][0] if s.get("events") else {}
-    row.update(status=s["status"] if s["status"] == "completed" else "unfinished",
-               mu_m_first=s.get("mu_m_first"), mu_m_stationary=s.get("mu_m_stationary"),
+    row.update(mu_m_first=s.get("mu_m_first"), mu_m_stationary=s.get("mu_m_stationary"),
                A_c_first=first.get("area_c"), A_c_stationary=s.get("A_c_stationary"),
                n_events=s.get("n_events"), n_bulk=s.get("n_bulk"), steps=s.get("steps"),
-               U_end=s["steps"] * s["dt"] * s["params"]["loading"]["v_rod"],
-               wall_s=s.get("wall_s"), resumed=s.get("resumed_from") is not None)
+               U_end=_end_u(s), wall_s=s.get("wall_s"),
+               resumed=s.get("resumed_from") is not None)
     return row
 
 
-def collect(root, cases: Sequence[Case]) -> list[dict]:
-    """The table rows of all cases, from their folders."""
-    return [table_row(c, Path(root)) for c in cases]
+def collect(root, cases: Sequence[Case], params: dict | None = None) -> list[dict]:
+    """The table rows of all cases, from their folders (``params``: by case name)."""
+    params = params or {}
+    return [table_row(c, Path(root), params.get(c.name)) for c in cases]
 
 
 def write_table(root, rows: list[dict]) -> Path:
@@ -247,25 +515,54 @@ def read_table(path) -> list[dict]:
         return list(csv.DictReader(fh))
 
 
-def load_cases(root) -> list[Case]:
-    """The cases recorded in ``sweep.json``."""
-    data = json.loads((Path(root) / "sweep.json").read_text())
-    return [Case(c["name"], c["settings"]) for c in data["cases"]]
-
-
 # --------------------------------------------------------------------------- the sweep
+def prepare(cases: Sequence[Case], root, *, recompute: bool = False,
+            retry_failed: bool = False) -> dict:
+    """Check a sweep against its folder before any work; return the parameters by case name.
+
+    Builds every case's parameters, then deletes the folders of failed cases whose settings
+    changed, and (with ``recompute``) of stale ones; with ``retry_failed`` the failure
+    record of a failed case of unchanged settings is removed, so that it runs again (from
+    its last checkpoint, if it has one). Nothing is changed when it raises.
+
+    Raises
+    ------
+    ValueError
+        For an invalid case (naming it, its settings and the error).
+    StaleCasesError
+        When folders hold runs of other settings and ``recompute`` is false.
+    """
+    root = Path(root)
+    params = check_cases(cases)
+    states = {c.name: case_state(c, root, params[c.name]) for c in cases}
+    stale = [(c, states[c.name]) for c in cases if states[c.name].status == "stale"]
+    # a failed case holds no results worth keeping: a change of its settings reruns it
+    refused = [(c, st) for c, st in stale if not (st.failed and not st.legacy)]
+    if refused and not recompute:
+        raise StaleCasesError(root, refused)
+    for case, _ in stale:
+        shutil.rmtree(root / "cases" / case.name)
+    if retry_failed:
+        for case in cases:
+            if states[case.name].status == "failed":
+                (root / "cases" / case.name / "failed.json").unlink()
+    return params
+
+
 def run_sweep(cases: Sequence[Case], root, *, scheduler: str | None = None,
               workers: int | None = None, threads_per_case: int | None = None,
-              retries: int = 2, checkpoint_every_s: float = 60.0,
+              retries: int = 2, checkpoint_every_s: float | None = 60.0,
               checkpoint_every_steps: int | None = None, progress: bool = True,
+              recompute: bool = False, retry_failed: bool = False,
               on_started=None) -> list[dict]:
-    """Run every unfinished case on dask and keep ``sweep.csv`` current; return its rows.
+    """Run every case still to run on dask and keep ``sweep.csv`` current; return its rows.
 
     Parameters
     ----------
     cases : sequence of Case
     root : path
-        The sweep folder (created).
+        The sweep folder (created). On a cluster: on a file system the workers share, at
+        the same path on every node (the workers get its absolute path).
     scheduler : str or None
         Address of a running dask scheduler; None starts a local cluster of worker
         processes (no set-up).
@@ -281,6 +578,12 @@ def run_sweep(cases: Sequence[Case], root, *, scheduler: str | None = None,
     progress : bool
         Show one progress bar for the sweep (cases done, running with their U, failed,
         estimated time left).
+    recompute : bool
+        Delete the case folders that hold runs of other settings and run them again
+        (otherwise :class:`StaleCasesError` is raised).
+    retry_failed : bool
+        Run the failed cases of unchanged settings again (from their last checkpoint, if
+        they have one). Failed cases whose settings changed always run again.
     on_started : callable or None
         Called as ``on_started(client)`` once the cases are submitted (tests use it to kill
         a worker).
@@ -288,26 +591,34 @@ def run_sweep(cases: Sequence[Case], root, *, scheduler: str | None = None,
     Raises
     ------
     ValueError
-        For invalid sweep settings (``retries < 0``, ``workers < 1``, duplicate case names).
+        Before any work, for invalid sweep settings (``retries < 0``, ``workers < 1``,
+        duplicate case names) or an invalid case.
+    StaleCasesError
+        Before any work, when case folders hold runs of other settings (see
+        :func:`case_state`) and ``recompute`` is false.
     """
     if not (isinstance(retries, int) and retries >= 0):
         raise ValueError(f"retries = {retries!r} is outside the allowed range: integers >= 0")
     if workers is not None and not (isinstance(workers, int) and workers >= 1):
         raise ValueError(f"workers = {workers!r} is outside the allowed range: integers >= 1")
-    names = [c.name for c in cases]
-    if len(set(names)) != len(names):
-        raise ValueError("two cases of the sweep have the same name")
-    root = Path(root)
+    from .checkpoint import Checkpointer
+    # a checkpoint period out of range is an error of the sweep, not of each case
+    Checkpointer(root, every_steps=checkpoint_every_steps, every_s=checkpoint_every_s)
+    # workers elsewhere (on a cluster) know nothing of this process's working directory
+    root = Path(root).absolute()
+    params = prepare(cases, root, recompute=recompute, retry_failed=retry_failed)
     root.mkdir(parents=True, exist_ok=True)
     _write_atomic(root / "sweep.json", lambda p: p.write_text(json.dumps(
         {"cases": [dataclasses.asdict(c) for c in cases]}, indent=2) + "\n"))
-    rows = collect(root, cases)
+    rows = collect(root, cases, params)
     write_table(root, rows)
     todo = [c for c, r in zip(cases, rows) if r["status"] not in FINISHED]
     if not todo:
         if progress:
             print(f"sweep {root}: all {len(cases)} cases are finished; nothing to run")
         return rows
+    for case in todo:  # so that a case whose worker dies at once still has its settings
+        write_case_record(root / "cases" / case.name, case, params[case.name])
 
     import dask
     from distributed import Client, LocalCluster
@@ -327,7 +638,7 @@ def run_sweep(cases: Sequence[Case], root, *, scheduler: str | None = None,
         else:
             cluster, client = None, Client(scheduler)
         try:
-            rows = _drive(client, todo, cases, root, threads, checkpoint_every_s,
+            rows = _drive(client, todo, cases, params, root, threads, checkpoint_every_s,
                           checkpoint_every_steps, progress, on_started)
         finally:
             client.close()
@@ -336,7 +647,8 @@ def run_sweep(cases: Sequence[Case], root, *, scheduler: str | None = None,
     return rows
 
 
-def _drive(client, todo, cases, root, threads, every_s, every_steps, progress, on_started):
+def _drive(client, todo, cases, params, root, threads, every_s, every_steps, progress,
+           on_started):
     from distributed import as_completed
 
     futures = {client.submit(run_case, case, str(root), threads, every_s, every_steps,
@@ -344,7 +656,7 @@ def _drive(client, todo, cases, root, threads, every_s, every_steps, progress, o
                for case in todo}
     if on_started is not None:
         on_started(client)
-    bar = _SweepBar(root, cases, todo, progress)
+    bar = _SweepBar(root, cases, params, todo, progress)
     pending = as_completed(futures, with_results=False)
     while True:
         batch = pending.next_batch(block=False)
@@ -353,19 +665,15 @@ def _drive(client, todo, cases, root, threads, every_s, every_steps, progress, o
             try:
                 future.result()
             except Exception as err:  # the worker died too often (KilledWorker), or worse
-                folder = root / "cases" / case.name
-                folder.mkdir(parents=True, exist_ok=True)
-                info = {"error": f"{type(err).__name__}: {err}"}
-                _write_atomic(folder / "failed.json",
-                              lambda p, info=info: p.write_text(json.dumps(info) + "\n"))
-            write_table(root, collect(root, cases))
+                _record_failure(root / "cases" / case.name, err)
+            write_table(root, collect(root, cases, params))
         if not batch and pending.is_empty():
             break
         bar.update()
         if not batch:
             time.sleep(0.5)
     bar.close()
-    rows = collect(root, cases)
+    rows = collect(root, cases, params)
     write_table(root, rows)
     return rows
 
@@ -373,8 +681,8 @@ def _drive(client, todo, cases, root, threads, every_s, every_steps, progress, o
 class _SweepBar:
     """One tqdm line: cases done / running (with their U) / failed, and the time left."""
 
-    def __init__(self, root, cases, todo, enabled):
-        self.root, self.cases, self.todo = Path(root), cases, todo
+    def __init__(self, root, cases, params, todo, enabled):
+        self.root, self.cases, self.params, self.todo = Path(root), cases, params, todo
         self.start = time.monotonic()
         self.bar = None
         if enabled:
@@ -386,7 +694,7 @@ class _SweepBar:
         if self.bar is None or time.monotonic() - self._last < 1.0:
             return
         self._last = time.monotonic()
-        rows = collect(self.root, self.cases)
+        rows = collect(self.root, self.cases, self.params)
         status = [r["status"] for r in rows]
         done = status.count("completed")
         failed = status.count("failed")

@@ -3,82 +3,156 @@
 from __future__ import annotations
 
 import argparse
+import inspect
 from pathlib import Path
 
+from .arglist import ListArg
 
-#: Flags of the swept settings: flag -> (setting, type, default). A value is a list
-#: ``a,b,c``; laws are separated by ``;`` (their specs contain commas).
-_FLAGS = {
-    "--L": ("L", float, "1"), "--W": ("W", float, "2"), "--H": ("H", float, "1"),
-    "--dx": ("dx", float, "0.1"), "--p-ext": ("p_ext", float, "0.006"),
-    "--v-rod": ("v_rod", float, None), "--u-end": ("u_end", float, "0.032"),
-    "--stop-after-events": ("stop_after_events", int, None), "--law": ("law", str, None),
-    "--dt": ("dt", float, None), "--record-du": ("record_du", float, None),
-    "--snapshot-du": ("snapshot_du", float, None), "--preset": ("preset", str, "iwashita2023"),
-    "--integrator": ("integrator", str, None), "--dt-factor": ("dt_factor", float, None),
-}
+
+def _preset_default(name: str) -> str:
+    """The default of a setting, read from :func:`skfric.presets.preset` itself."""
+    from .presets import preset
+    default = inspect.signature(preset).parameters[name].default
+    if name == "name":
+        return f"default {default}"
+    return "default: the preset's" + ("" if default is None else f", {default:g}")
+
+
+def _flags() -> dict[str, list[tuple[str, str, type, str]]]:
+    """The swept flags by argument group: (flag, setting, type of a value, help)."""
+    import laws
+
+    from .params import INTEGRATORS
+    from .presets import PRESETS
+    return {
+        "block and load": [
+            ("--preset", "preset", str, "parameter set(s): " + ", ".join(PRESETS)
+             + " (" + _preset_default("name") + ")"),
+            ("--L", "L", float, "block length along the push (" + _preset_default("L") + ")"),
+            ("--W", "W", float, "block width (" + _preset_default("W") + ")"),
+            ("--H", "H", float, "block height (" + _preset_default("H") + ")"),
+            ("--p-ext", "p_ext", float, "top pressure / E (" + _preset_default("p_ext") + ")"),
+            ("--v-rod", "v_rod", float, "rod speed (" + _preset_default("v_rod") + ")"),
+            ("--u-end", "u_end", float,
+             "final rod displacement; a rerun with a larger value extends the completed "
+             "cases from their last checkpoint (" + _preset_default("u_end") + ")"),
+            ("--stop-after-events", "stop_after_events", int,
+             "stop before --u-end once this many stick-slip events are over (default: run to "
+             "--u-end)"),
+        ],
+        "law and numerics": [
+            ("--law", "law", str,
+             "friction law(s) NAME[:key=value,...], separated by spaces only (a spec has "
+             "commas), e.g. coulomb 'velocity-weakening:mu_s=0.4,v_c=1e-3' (default: the "
+             "preset's velocity-weakening law, v_e = 0.025 v_rod). Laws and their defaults: "
+             + "; ".join(laws.spec_help().splitlines())),
+            ("--dx", "dx", float, "cube side of the mesh (" + _preset_default("dx") + ")"),
+            ("--dt", "dt", float, "time step of the explicit integrator (default 0.9 x the "
+             "stable step)"),
+            ("--integrator", "integrator", str, " or ".join(INTEGRATORS)
+             + " (default explicit; see skfric run --help)"),
+            ("--dt-factor", "dt_factor", float,
+             "implicit step / explicit stable step (required with --integrator implicit)"),
+            ("--record-du", "record_du", float, "U between records (default dx/5000)"),
+            ("--snapshot-du", "snapshot_du", float,
+             "store interface snapshots at every multiple of this U up to --u-end (default "
+             "none)"),
+        ],
+    }
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
+    """Add ``skfric sweep`` to the subcommands of ``skfric``."""
     p = subparsers.add_parser(
         "sweep", help="run a grid of cases on dask (local cluster by default)",
-        description="Run every combination of the listed values (e.g. --p-ext "
-        "0.002,0.004 --W 1,2,4), one case per dask worker process. Each case writes "
-        "OUT/cases/NAME as soon as it ends and OUT/sweep.csv is kept current. Running the same "
-        "command again skips finished cases and resumes unfinished ones from their last "
-        "checkpoint; a killed worker's case is retried from its checkpoint. Values are "
-        "dimensionless (H = rho = E = 1); the defaults are those of skfric run.")
-    p.add_argument("--out", type=Path, required=True, help="sweep folder")
-    for flag, (name, _, default) in _FLAGS.items():
-        sep = "';'" if name == "law" else "','"
-        p.add_argument(flag, dest=name, default=default,
-                       help=f"value or {sep}-separated list (default {default or 'preset'})")
-    p.add_argument("--workers", type=int, default=None,
-                   help="local worker processes (default: cases to run, at most the CPUs)")
-    p.add_argument("--threads-per-case", type=int, default=None,
-                   help="numba threads per case (default: CPUs // workers)")
-    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
-                   help="address of a running dask scheduler (default: a local cluster)")
-    p.add_argument("--retries", type=int, default=2,
-                   help="restarts of a case whose worker died (default 2)")
-    p.add_argument("--checkpoint-every-s", type=float, default=60.0,
-                   help="checkpoint period of each case in seconds (default 60)")
-    p.add_argument("--retry-failed", action="store_true",
-                   help="run the cases recorded as failed again (from their last "
-                        "checkpoint, if they have one)")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+        description="Run every combination of the listed values, one case per dask worker "
+        "process. A flag takes one value or a list, separated by spaces or commas "
+        "(--p-ext 0.002 0.004 or --p-ext 0.002,0.004; laws by spaces only). Each case writes "
+        "OUT/cases/NAME as soon as it ends and OUT/sweep.csv is kept current. Running the "
+        "same command again skips finished cases and resumes unfinished ones from their last "
+        "checkpoint; a killed worker's case is retried from its checkpoint. A case folder "
+        "that holds a run of other settings is refused (see --recompute). Values are "
+        "dimensionless (H = rho = E = 1); a setting not given keeps the preset's default.")
+    for title, flags in _flags().items():
+        group = p.add_argument_group(title)
+        for flag, setting, kind, text in flags:
+            group.add_argument(flag, dest=setting, action=ListArg, kind=kind,
+                               commas=setting != "law", default=None, metavar="VALUE",
+                               help=text)
+    run = p.add_argument_group("sweep execution")
+    run.add_argument("--out", type=Path, required=True, help="sweep folder (on a cluster: "
+                     "on a file system shared by the workers, at the same path on every node)")
+    run.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                     help="address of a running dask scheduler, e.g. tcp://10.0.0.5:8786 "
+                          "(default: a local cluster)")
+    run.add_argument("--workers", type=int, default=None,
+                     help="local worker processes (default: cases to run, at most the CPUs)")
+    run.add_argument("--threads-per-case", type=int, default=None,
+                     help="numba threads per case (default: CPUs // workers)")
+    run.add_argument("--retries", type=int, default=2,
+                     help="restarts of a case whose worker died (default 2)")
+    run.add_argument("--checkpoint-every", type=int, default=None, metavar="STEPS",
+                     help="write a checkpoint of each case every STEPS steps")
+    run.add_argument("--checkpoint-every-s", type=float, default=60.0, metavar="SECONDS",
+                     help="write a checkpoint of each case every SECONDS of wall time "
+                          "(default 60; 0: only every --checkpoint-every steps)")
+    run.add_argument("--retry-failed", action="store_true",
+                     help="run the failed cases again (from their last checkpoint, if they "
+                          "have one); a failed case whose settings changed always runs again")
+    run.add_argument("--recompute", action="store_true",
+                     help="delete the case folders that hold runs of other settings than "
+                          "the ones asked and run those cases again")
+    run.add_argument("--quiet", action="store_true", help="no progress bar")
     return p
 
 
-def _values(text: str, kind, name: str) -> list:
-    parts = [v.strip() for v in text.split(";" if name == "law" else ",") if v.strip()]
-    if not parts:
-        raise ValueError(f"--{name.replace('_', '-')} has no value")
-    try:
-        return [kind(v) for v in parts]
-    except ValueError:
-        raise ValueError(f"--{name.replace('_', '-')} = {text!r}: each value must be a "
-                         f"{kind.__name__}") from None
+def _swept(args) -> dict[str, list]:
+    """The given settings and their values (a setting not given is left to the preset)."""
+    return {setting: getattr(args, setting)
+            for flags in _flags().values() for _, setting, _, _ in flags
+            if getattr(args, setting, None) is not None}
+
+
+def _as_flags(settings: dict) -> str:
+    return " ".join(f"--{k.replace('_', '-')} {v:g}" if isinstance(v, float)
+                    else f"--{k.replace('_', '-')} {v}" for k, v in settings.items())
 
 
 def cases_from_args(args):
-    """The sweep's cases from the parsed flags (a case with invalid parameters is recorded as
-    failed when it runs; a flag that does not parse raises ValueError now)."""
+    """The sweep's cases from the parsed flags, every one checked now.
+
+    Raises
+    ------
+    ValueError
+        For the first case whose parameters are invalid, naming its flags and values.
+    """
     from .sweep import grid
-    return grid({name: _values(getattr(args, name), kind, name)
-                 for name, kind, _ in _FLAGS.values() if getattr(args, name) is not None})
+    cases = grid(_swept(args))
+    for case in cases:
+        try:
+            case.params()
+        except ValueError as err:
+            raise ValueError(f"invalid case {case.name} ({_as_flags(case.settings)}): "
+                             f"{err}") from None
+    return cases
 
 
 def main(args) -> int:
-    from .sweep import run_sweep, table_row
+    """Run ``skfric sweep``; 0 when no case failed, 1 otherwise."""
+    from .sweep import run_sweep
     cases = cases_from_args(args)
-    if args.retry_failed:  # the case resumes from its checkpoint if it has one
-        for case in cases:
-            if table_row(case, args.out)["status"] == "failed":
-                (args.out / "cases" / case.name / "failed.json").unlink()
+    if args.checkpoint_every_s < 0:
+        raise ValueError(f"--checkpoint-every-s {args.checkpoint_every_s:g} is outside the "
+                         "allowed range: seconds >= 0")
+    every_s = args.checkpoint_every_s if args.checkpoint_every_s > 0 else None
+    if every_s is None and args.checkpoint_every is None:
+        raise ValueError("--checkpoint-every-s 0 needs --checkpoint-every STEPS (every case "
+                         "of a sweep writes checkpoints)")
     rows = run_sweep(cases, args.out, scheduler=args.scheduler, workers=args.workers,
                      threads_per_case=args.threads_per_case, retries=args.retries,
-                     checkpoint_every_s=args.checkpoint_every_s, progress=not args.quiet)
+                     checkpoint_every_s=every_s, checkpoint_every_steps=args.checkpoint_every,
+                     progress=not args.quiet, recompute=args.recompute,
+                     retry_failed=args.retry_failed)
     status = [r["status"] for r in rows]
     print(f"sweep {args.out}: {status.count('completed')} completed, "
           f"{status.count('failed')} failed of {len(rows)}; table {args.out / 'sweep.csv'}")

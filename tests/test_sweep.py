@@ -59,7 +59,9 @@ def _kill_a_worker_with_a_checkpoint(root, killed):
 
 def test_sweep_survives_a_killed_worker_isolates_a_bad_case_and_never_works_twice(tmp_path):
     cases = grid({"W": [0.5, 1.0], "p_ext": [0.004, 0.006]}, fixed=FIXED)
-    cases.append(Case("invalid", {**FIXED, "W": 0.5, "p_ext": -0.006}))
+    # valid parameters, but a time step above the stability limit of its mesh: it fails on
+    # its worker, once the mesh is built
+    cases.append(Case("unstable", {**FIXED, "W": 0.5, "dt": 1.0}))
     killed = []
     rows = sweep.run_sweep(cases, tmp_path, workers=2, checkpoint_every_steps=4000,
                            progress=False,
@@ -68,8 +70,8 @@ def test_sweep_survives_a_killed_worker_isolates_a_bad_case_and_never_works_twic
     assert killed, "no worker was killed"
     for case in cases[:4]:
         assert by_name[case.name]["status"] == "completed", by_name[case.name]
-    assert by_name["invalid"]["status"] == "failed"
-    assert "p_ext" in by_name["invalid"]["error"]
+    assert by_name["unstable"]["status"] == "failed"
+    assert "dt = 1 exceeds the stability limit" in by_name["unstable"]["error"]
     # the killed case went on from its checkpoint, not from the start
     summary = json.loads((tmp_path / "cases" / killed[0] / "summary.json").read_text())
     assert summary["resumed_from"] is not None and by_name[killed[0]]["resumed"] is True
