@@ -1,0 +1,221 @@
+"""``skfric sweep`` through ``skfric.cli.main``: list syntax, checks before any work, reruns
+with changed settings (stale folders refused, a larger u_end extended), failed cases."""
+
+import json
+import shutil
+
+import numpy as np
+import pytest
+
+from skfric import cli, sweep, sweep_cli
+from skfric.sweep import Case
+
+pytest.importorskip("distributed")
+
+# a 0.5 x 0.5 x 1 box at dx = H/10 (1,188 DOFs): about 20,000 steps, a second or two per case
+TINY = ["--L", "0.5", "--W", "0.5", "--dx", "0.1", "--u-end", "0.0002"]
+QUIET = ["--quiet", "--workers", "1", "--threads-per-case", "1"]
+
+
+def _sweep(out, *flags):
+    """``skfric sweep --out OUT FLAGS``; the exit status (an argparse exit counts too)."""
+    try:
+        return cli.main(["sweep", "--out", str(out), *flags, *QUIET])
+    except SystemExit as stop:
+        return stop.code
+
+
+def _summary(folder):
+    return json.loads((folder / "summary.json").read_text())
+
+
+def _series(folder):
+    with np.load(folder / "timeseries.npz") as f:
+        return {k: f[k] for k in f.files}
+
+
+def _parse(*flags):
+    import argparse
+    parser = argparse.ArgumentParser()
+    sweep_cli.add_parser(parser.add_subparsers())
+    return parser.parse_args(["sweep", "--out", "unused", *flags])
+
+
+@pytest.fixture(scope="module")
+def completed(tmp_path_factory):
+    """A sweep folder with one completed default-named case of the TINY settings."""
+    out = tmp_path_factory.mktemp("sweep") / "done"
+    assert _sweep(out, *TINY) == 0
+    assert _summary(out / "cases" / "default")["status"] == "completed"
+    return out
+
+
+@pytest.fixture
+def copy(completed, tmp_path):
+    """A private copy of the completed sweep folder."""
+    return shutil.copytree(completed, tmp_path / "copy")
+
+
+def _stamps(out):
+    return {p: p.stat().st_mtime_ns for p in (out / "cases").rglob("*") if p.is_file()}
+
+
+def test_list_flags_take_spaces_and_commas_and_laws_take_spaces():
+    """Catches the old list syntax: commas only, and laws separated by ';' (so that a law
+    spec, which has commas, could not share the syntax of the other flags)."""
+    spaced = sweep_cli.cases_from_args(_parse("--p-ext", "0.004", "0.012", "--W", "1,2"))
+    commas = sweep_cli.cases_from_args(_parse("--p-ext", "0.004,0.012", "--W", "1", "2"))
+    assert spaced == commas
+    assert [c.name for c in spaced] == ["W1_P0.004", "W1_P0.012", "W2_P0.004", "W2_P0.012"]
+    laws = sweep_cli.cases_from_args(
+        _parse("--law", "coulomb", "velocity-weakening:mu_s=0.4,v_c=1e-3"))
+    assert [c.settings["law"] for c in laws] == ["coulomb", "velocity-weakening:mu_s=0.4,v_c=1e-3"]
+
+
+def test_a_setting_not_given_keeps_the_presets_default():
+    """Catches defaults copied into the sweep's flags (they drifted from the preset's, e.g.
+    u_end): a setting not on the command line is not passed at all."""
+    from skfric import presets
+    (case,) = sweep_cli.cases_from_args(_parse())
+    assert case.settings == {}
+    assert case.params().describe() == presets.preset().describe()
+    (case,) = sweep_cli.cases_from_args(_parse("--preset", "iwashita2023-corrected"))
+    assert case.params().describe() == presets.preset("iwashita2023-corrected").describe()
+
+
+@pytest.mark.parametrize("flags, words", [
+    (["--integrator", "implicitt"], ["--integrator implicitt", "integrator = 'implicitt'"]),
+    (["--L", "1", "--dx", "0.3"], ["--dx 0.3", "L / dx"]),
+    (["--p-ext", "0.004", "-0.01"], ["--p-ext -0.01", "p_ext"]),
+    (["--law", "coulomb", "coulomb:mu_q=1"], ["--law coulomb:mu_q=1", "mu_q"]),
+    (["--p-ext", "0.004", "x"], ["--p-ext", "float"]),
+])
+def test_an_invalid_value_exits_2_before_any_case_runs(tmp_path, capsys, flags, words):
+    """Catches sweep values checked only inside a worker: the sweep used to start, run the
+    valid cases and record the invalid one as failed. Now it exits 2 at once, naming the
+    flag and the value, and writes nothing."""
+    out = tmp_path / "sweep"
+    assert _sweep(out, *TINY, *flags) == 2
+    err = capsys.readouterr().err
+    for word in words:
+        assert word in err
+    assert not out.exists()
+
+
+def test_a_rerun_with_another_p_ext_is_refused_then_recomputed(tmp_path, capsys):
+    """Catches a stale result reported as completed: the folder is named by the settings that
+    vary, so a rerun with another single-valued --p-ext used to say "completed" (and write
+    p_ext = 0.01 to sweep.csv) for the folder of the 0.006 run."""
+    out = tmp_path / "sweep"
+    assert _sweep(out, *TINY, "--p-ext", "0.006") == 0
+    folder = out / "cases" / "default"
+    before = _stamps(out)
+
+    assert _sweep(out, *TINY, "--p-ext", "0.01") == 2
+    err = capsys.readouterr().err
+    assert "default: p_ext stored 0.006, asked 0.01" in err
+    assert "--recompute" in err and "--out" in err
+    assert _stamps(out) == before  # refused before any change
+
+    assert _sweep(out, *TINY, "--p-ext", "0.01", "--recompute") == 0
+    assert _summary(folder)["params"]["loading"]["p_ext"] == 0.01
+    assert _summary(folder)["resumed_from"] is None  # computed again, not resumed
+    record = json.loads((folder / "case.json").read_text())
+    assert record["params"]["loading"]["p_ext"] == 0.01
+    assert record["key"] == Case("default", record["settings"]).key()
+    (row,) = sweep.read_table(out / "sweep.csv")
+    assert row["status"] == "completed" and float(row["p_ext"]) == 0.01
+
+
+@pytest.mark.parametrize("flags, difference", [
+    (["--dx", "0.05"], "dx stored 0.1, asked 0.05"),
+    (["--law", "coulomb"], "law.name stored 'velocity-weakening', asked 'coulomb'"),
+    (["--preset", "iwashita2023-corrected"], "material.eta1 stored 2.0, asked 1.41"),
+])
+def test_a_rerun_with_another_setting_is_refused(copy, capsys, flags, difference):
+    """Catches a changed single-valued setting (--dx, --law, --preset) that left the case
+    folder's name alone and so reported the old run as the new one."""
+    before = _stamps(copy)
+    assert _sweep(copy, *TINY, *flags) == 2
+    assert difference in capsys.readouterr().err
+    assert _stamps(copy) == before
+
+
+def test_a_folder_of_an_earlier_skfric_is_refused(copy, capsys):
+    """Catches folders without a settings key (written before case.json had one) taken as
+    completed whatever they hold."""
+    folder = copy / "cases" / "default"
+    (folder / "case.json").write_text(json.dumps({"name": "default", "settings": {}}))
+    assert _sweep(copy, *TINY) == 2
+    err = capsys.readouterr().err
+    assert "earlier skfric" in err and "--recompute" in err
+
+
+def test_a_larger_u_end_extends_the_completed_case(copy):
+    """Catches a larger --u-end that either recomputed the case from scratch or was refused as
+    stale: the completed run resumes from its final checkpoint and goes on, keeping its record."""
+    folder = copy / "cases" / "default"
+    first, series0 = _summary(folder), _series(folder)
+    flags = [f if f != "0.0002" else "0.0004" for f in TINY]
+    assert _sweep(copy, *flags) == 0
+    second, series1 = _summary(folder), _series(folder)
+    assert second["status"] == "completed" and second["resumed_from"] is not None
+    assert second["steps"] > first["steps"] and second["params"]["u_end"] == 0.0004
+    n = len(series0["U"])
+    assert len(series1["U"]) > n
+    for name in series0:
+        np.testing.assert_array_equal(series1[name][:n], series0[name], err_msg=name)
+    (row,) = sweep.read_table(copy / "sweep.csv")
+    assert row["status"] == "completed" and float(row["u_end"]) == 0.0004
+
+    # a smaller u_end is covered by the longer run: nothing runs, nothing is rewritten
+    before = _stamps(copy)
+    assert _sweep(copy, *TINY) == 0
+    assert _stamps(copy) == before
+
+
+def test_a_failed_case_runs_again_once_its_settings_are_fixed(tmp_path):
+    """Catches a failed case that stayed failed after the cause was fixed: a case whose stored
+    settings differ from the asked ones holds nothing worth keeping and runs again."""
+    out = tmp_path / "sweep"
+    assert _sweep(out, *TINY, "--dt", "1") == 1  # above the stability limit of the mesh
+    folder = out / "cases" / "default"
+    assert "exceeds the stability limit" in json.loads((folder / "failed.json").read_text())[
+        "error"]
+    before = _stamps(out)
+    assert _sweep(out, *TINY, "--dt", "1") == 1  # same settings: still failed, no work
+    assert _stamps(out) == before
+
+    assert _sweep(out, *TINY) == 0
+    assert not (folder / "failed.json").exists()
+    assert _summary(folder)["status"] == "completed"
+
+
+def test_retry_failed_runs_a_failed_case_of_unchanged_settings(tmp_path):
+    """Catches --retry-failed and failed cases of unchanged settings (no test ran them): a
+    case recorded as failed by the sweep itself (its worker died too often) stays failed on a
+    plain rerun and runs with --retry-failed."""
+    out = tmp_path / "sweep"
+    (case,) = sweep_cli.cases_from_args(_parse(*TINY))
+    folder = out / "cases" / case.name
+    # what the sweep writes when a case's worker died more often than --retries allows
+    sweep.write_case_record(folder, case, case.params())
+    (folder / "failed.json").write_text(json.dumps({"error": "KilledWorker: died 3 times"}))
+
+    assert _sweep(out, *TINY) == 1
+    assert sweep.read_table(out / "sweep.csv")[0]["status"] == "failed"
+    assert _sweep(out, *TINY, "--retry-failed") == 0
+    assert _summary(folder)["status"] == "completed"
+    assert not (folder / "failed.json").exists()
+
+
+def test_a_list_of_laws_runs_one_case_per_law(tmp_path):
+    """Catches the law list: each space-separated spec (commas inside) is one case, and each
+    case runs with its own law."""
+    out = tmp_path / "sweep"
+    assert _sweep(out, *TINY, "--law", "coulomb", "velocity-weakening:mu_s=0.4,v_c=1e-3") == 0
+    names = sorted(p.name for p in (out / "cases").iterdir())
+    assert names == ["law-coulomb", "law-velocity-weakening-mu_s=0.4-v_c=1e-3"]
+    law = _summary(out / "cases" / names[1])["params"]["law"]
+    assert (law["name"], law["mu_s"], law["v_c"]) == ("velocity-weakening", 0.4, 1e-3)
+    assert _summary(out / "cases" / names[0])["params"]["law"]["name"] == "coulomb"
