@@ -98,3 +98,28 @@ def test_sweep_survives_a_killed_worker_isolates_a_bad_case_and_never_works_twic
     assert figures_cli.find_runs(tmp_path) == completed
     assert figures_cli.find_runs(tmp_path / "sweep.csv") == completed
     assert figures_cli._tag(completed[0], tmp_path) == cases[0].name
+
+
+def test_the_key_covers_every_setting_but_the_extendable_ones():
+    """Catches a case keyed on its folder name only (the settings that vary): every setting
+    changes the key, except u_end, stop_after_events and snapshots, which a resume extends."""
+    base = {"L": 0.5, "dx": 0.1}
+    key = Case("a", base).key()
+    assert Case("other-name", base).key() == key
+    for extended in ({"u_end": 0.5}, {"stop_after_events": 2}, {"snapshot_du": 1e-3}):
+        assert Case("a", {**base, **extended}).key() == key, extended
+    for changed in ({"p_ext": 0.01}, {"dx": 0.05}, {"law": "coulomb"}, {"W": 1.0},
+                    {"preset": "iwashita2023-corrected"}, {"record_du": 1e-4}):
+        assert Case("a", {**base, **changed}).key() != key, changed
+    assert sweep.differences(Case("a", base).params().describe(),
+                             Case("a", {**base, "p_ext": 0.01}).params().describe()) == [
+        ("p_ext", 0.006, 0.01)]
+
+
+def test_an_invalid_case_stops_the_sweep_before_any_work(tmp_path):
+    """Catches invalid settings found only on a worker: run_sweep raises at once, naming the
+    case and the setting, and writes nothing."""
+    cases = [Case("good", FIXED), Case("bad", {**FIXED, "p_ext": -0.006})]
+    with pytest.raises(ValueError, match="invalid sweep case bad.*p_ext"):
+        sweep.run_sweep(cases, tmp_path / "sweep", workers=1, progress=False)
+    assert not (tmp_path / "sweep").exists()
