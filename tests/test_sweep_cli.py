@@ -141,6 +141,14 @@ def test_a_rerun_with_another_setting_is_refused(copy, capsys, flags, difference
     assert _stamps(copy) == before
 
 
+def test_snapshots_a_completed_run_passed_are_refused(copy, capsys):
+    """Catches a rerun asking for snapshots inside a completed run that took none: a resume
+    adds snapshots only after its end, so the run cannot be reported as covering them."""
+    assert _sweep(copy, *TINY, "--snapshot-du", "0.0001") == 2
+    err = capsys.readouterr().err
+    assert "snapshot_u: the stored run passed U = 0.0001, 0.0002 without a snapshot" in err
+
+
 def test_a_folder_of_an_earlier_skfric_is_refused(copy, capsys):
     """Catches folders without a settings key (written before case.json had one) taken as
     completed whatever they hold."""
