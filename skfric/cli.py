@@ -17,12 +17,6 @@ from .arglist import ListArg
 from .params import INTEGRATORS
 from .analysis import theory_cli
 
-#: Flags of ``skfric run`` that set a parameter: flag dest -> where it goes (``preset``'s
-#: keyword, or ``numerics`` for a :class:`skfric.params.Numerics` field).
-_PRESET_FLAGS = ("L", "W", "H", "dx", "p_ext", "v_rod", "law", "u_end", "stop_after_events",
-                 "snapshot_u")
-_NUMERICS_FLAGS = ("dt", "record_du", "integrator", "dt_factor")
-
 #: Flags a resumed run may change (it goes further, or records more on the way).
 _EXTENDABLE_FLAGS = ("u_end", "stop_after_events", "snapshot_u", "snapshot_du")
 
@@ -131,15 +125,7 @@ class UsageError(ValueError):
 
 def _given(args) -> dict:
     """The parameter flags given on the command line (dest -> value)."""
-    names = ("preset",) + _PRESET_FLAGS + ("snapshot_du",) + _NUMERICS_FLAGS
-    return {k: getattr(args, k) for k in names if getattr(args, k) is not None}
-
-
-def _snapshots_every(du: float, u_end: float) -> tuple[float, ...]:
-    """``du, 2 du, ...`` up to ``u_end``: the snapshots of ``--snapshot-du``."""
-    if not du > 0:
-        raise ValueError(f"--snapshot-du = {du!r} is outside the allowed range (0, inf)")
-    return tuple(du * k for k in range(1, int(u_end / du + 1e-9) + 1))
+    return {k: getattr(args, k) for k in presets.SETTINGS if getattr(args, k) is not None}
 
 
 def _law_text(law) -> str:
@@ -153,15 +139,7 @@ def _law_text(law) -> str:
 def _params_from_args(given: dict):
     """:class:`skfric.params.SimulationParams` of a new run from the given flags; the
     others take the preset's values."""
-    from .params import Numerics
-    name = given.get("preset", "iwashita2023")
-    kwargs = {k: given[k] for k in _PRESET_FLAGS if k in given}
-    if "snapshot_du" in given:
-        u_end = kwargs.get("u_end", presets.DEFAULT_U_END)
-        kwargs["snapshot_u"] = (tuple(kwargs.get("snapshot_u", ()))
-                                + _snapshots_every(given["snapshot_du"], u_end))
-    numerics = Numerics(**{k: given[k] for k in _NUMERICS_FLAGS if k in given})
-    return presets.preset(name, numerics=numerics, **kwargs)
+    return presets.from_settings(given)
 
 
 def _default_out(params, given: dict) -> Path:
@@ -251,7 +229,7 @@ def _resume_params(args, given: dict, stored):
     u_end = changes.get("u_end", stored.u_end)
     snapshots = tuple(given.get("snapshot_u", ()))
     if "snapshot_du" in given:
-        snapshots += _snapshots_every(given["snapshot_du"], u_end)
+        snapshots += presets.snapshots_every(given["snapshot_du"], u_end)
     if snapshots:
         changes["snapshot_u"] = tuple(sorted(set(stored.snapshot_u) | set(snapshots)))
     return stored.replace(**changes) if changes else stored

@@ -95,4 +95,45 @@ def default_params() -> SimulationParams:
                   u_end=DEFAULT_U_END)
 
 
-__all__ = ["preset", "default_params", "PRESETS", "VE_OVER_VROD", "DEFAULT_U_END"]
+#: Flat settings of a run, as the command line and the sweeps name them: the keywords of
+#: :func:`preset` (with ``preset`` for its name and ``law`` as a spec string), the fields of
+#: :class:`skfric.params.Numerics` below, and ``snapshot_du`` (a snapshot every
+#: ``snapshot_du`` of ``U`` up to ``u_end``).
+SETTINGS = ("preset", "L", "W", "H", "dx", "p_ext", "v_rod", "law", "u_end",
+            "stop_after_events", "snapshot_u", "snapshot_du", "dt", "record_du", "integrator",
+            "dt_factor")
+NUMERICS_SETTINGS = ("dt", "record_du", "integrator", "dt_factor")
+
+
+def snapshots_every(du: float, u_end: float) -> tuple[float, ...]:
+    """``du, 2 du, ...`` up to ``u_end`` (included when it is a multiple of ``du``)."""
+    if not (isinstance(du, (int, float)) and du > 0):
+        raise ValueError(f"snapshot_du = {du!r} is outside the allowed range (0, inf)")
+    return tuple(du * k for k in range(1, int(u_end / du + 1e-9) + 1))
+
+
+def from_settings(settings: dict) -> SimulationParams:
+    """The parameters of a run from its flat settings (see :data:`SETTINGS`); a setting
+    not given takes the preset's value.
+
+    Raises
+    ------
+    ValueError
+        For an unknown setting (listing the allowed ones) or an invalid value (naming it).
+    """
+    unknown = sorted(set(settings) - set(SETTINGS))
+    if unknown:
+        raise ValueError(f"unknown setting(s) {', '.join(unknown)}; allowed: "
+                         + ", ".join(SETTINGS))
+    s = dict(settings)
+    name = s.pop("preset", "iwashita2023")
+    numerics = Numerics(**{k: s.pop(k) for k in NUMERICS_SETTINGS if k in s})
+    du = s.pop("snapshot_du", None)
+    if du is not None:
+        s["snapshot_u"] = (tuple(s.get("snapshot_u", ()))
+                           + snapshots_every(du, s.get("u_end", DEFAULT_U_END)))
+    return preset(name, numerics=numerics, **s)
+
+
+__all__ = ["preset", "default_params", "from_settings", "snapshots_every", "PRESETS",
+           "SETTINGS", "VE_OVER_VROD", "DEFAULT_U_END"]

@@ -101,35 +101,16 @@ class Case:
         ValueError
             For an unknown setting or an invalid value (naming it).
         """
-        from . import presets
-        from .params import Numerics
-        s = dict(self.settings)
-        unknown = sorted(set(s) - set(SETTINGS))
+        from .presets import from_settings
+        unknown = sorted(set(self.settings) - set(SETTINGS))
         if unknown:
             raise ValueError(f"unknown sweep setting(s) {', '.join(unknown)}; allowed: "
                              + ", ".join(SETTINGS))
-        name = s.pop("preset", "iwashita2023")
-        numerics = Numerics(dt=s.pop("dt", None), record_du=s.pop("record_du", None),
-                            integrator=s.pop("integrator", "explicit"),
-                            dt_factor=s.pop("dt_factor", None))
-        snapshot_du = s.pop("snapshot_du", None)
-        law = s.pop("law", None)
-        if law is not None:
-            from laws import from_spec
-            v_rod = s.get("v_rod") or presets.preset(name).loading.v_rod
-            law = from_spec(law, v_rod=v_rod)
-        u_end = s.get("u_end", presets.preset(name).u_end)
-        snapshot_u = ()
-        if snapshot_du is not None:
-            if not snapshot_du > 0:
-                raise ValueError(f"snapshot_du = {snapshot_du!r} is outside the allowed "
-                                 "range (0, inf)")
-            snapshot_u = tuple(snapshot_du * k for k in range(1, int(u_end / snapshot_du) + 1))
-        return presets.preset(name, law=law, numerics=numerics, snapshot_u=snapshot_u, **s)
+        return from_settings(self.settings)
 
     def key(self) -> str:
         """The key of the case's settings (see :func:`settings_key`)."""
-        return settings_key(self.params().describe())
+        return settings_key(self.params().to_dict())
 
 
 def settings_key(description: dict) -> str:
@@ -141,7 +122,7 @@ def settings_key(description: dict) -> str:
     Parameters
     ----------
     description : dict
-        ``SimulationParams.describe()``.
+        ``SimulationParams.to_dict()``.
     """
     fixed = {k: v for k, v in description.items() if k not in EXTENDABLE}
     return hashlib.sha256(json.dumps(fixed, sort_keys=True).encode()).hexdigest()
@@ -307,7 +288,7 @@ def case_state(case: Case, root, params=None) -> CaseState:
     folder = Path(root) / "cases" / case.name
     if not folder.is_dir() or not any(folder.iterdir()):
         return CaseState("pending")
-    asked = (params or case.params()).describe()
+    asked = (params or case.params()).to_dict()
     record = _read_json(folder / "case.json")
     failed = (folder / "failed.json").exists()
     if record is None or record.get("key") != settings_key(asked):
@@ -371,7 +352,7 @@ def _missed_snapshots(folder: Path, summary: dict, asked: dict) -> list[float]:
 
 def write_case_record(folder, case: Case, params) -> None:
     """Write ``case.json``: the case's settings, their key and the full description."""
-    description = params.describe()
+    description = params.to_dict()
     record = {"name": case.name, "settings": case.settings, "key": settings_key(description),
               "params": description}
     folder = Path(folder)

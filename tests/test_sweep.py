@@ -111,8 +111,8 @@ def test_the_key_covers_every_setting_but_the_extendable_ones():
     for changed in ({"p_ext": 0.01}, {"dx": 0.05}, {"law": "coulomb"}, {"W": 1.0},
                     {"preset": "iwashita2023-corrected"}, {"record_du": 1e-4}):
         assert Case("a", {**base, **changed}).key() != key, changed
-    assert sweep.differences(Case("a", base).params().describe(),
-                             Case("a", {**base, "p_ext": 0.01}).params().describe()) == [
+    assert sweep.differences(Case("a", base).params().to_dict(),
+                             Case("a", {**base, "p_ext": 0.01}).params().to_dict()) == [
         ("p_ext", 0.006, 0.01)]
 
 

@@ -78,9 +78,9 @@ def test_a_setting_not_given_keeps_the_presets_default():
     from skfric import presets
     (case,) = sweep_cli.cases_from_args(_parse())
     assert case.settings == {}
-    assert case.params().describe() == presets.preset().describe()
+    assert case.params().to_dict() == presets.preset().to_dict()
     (case,) = sweep_cli.cases_from_args(_parse("--preset", "iwashita2023-corrected"))
-    assert case.params().describe() == presets.preset("iwashita2023-corrected").describe()
+    assert case.params().to_dict() == presets.preset("iwashita2023-corrected").to_dict()
 
 
 @pytest.mark.parametrize("flags, words", [
