@@ -35,11 +35,15 @@ class Progress:
         Seconds between two lines when the stream is not a terminal.
     stream : file or None
         Where to write; None means ``sys.stderr``.
+    time_left : bool
+        Show the time left, extrapolated from the progress so far (off for a caller that
+        puts a better estimate into the status text).
     """
 
     def __init__(self, desc: str, total: float | None = None, enabled: bool = True,
-                 every_s: float = 5.0, stream=None):
+                 every_s: float = 5.0, stream=None, time_left: bool = True):
         self.desc, self.total, self.every_s = desc, total, every_s
+        self.time_left = time_left
         self.stream = sys.stderr if stream is None else stream
         self.enabled = enabled
         self.value = 0.0
@@ -50,8 +54,8 @@ class Progress:
         if enabled and _is_terminal(self.stream):
             from tqdm import tqdm
             # tqdm puts ", " before the postfix
-            fmt = ("{desc}: {bar}| [{elapsed}<{remaining}{postfix}]" if total is not None
-                   else "{desc} [{elapsed}{postfix}]")
+            fmt = ("{desc}: {bar}| [{elapsed}" + ("<{remaining}" if time_left else "")
+                   + "{postfix}]" if total is not None else "{desc} [{elapsed}{postfix}]")
             self._bar = tqdm(total=total, desc=desc, bar_format=fmt, file=self.stream,
                              dynamic_ncols=True)
 
@@ -89,7 +93,7 @@ class Progress:
         self._last_line = now
         elapsed = now - self._start
         line = f"{self.desc}: {self._text()} [{_clock(elapsed)}"
-        if self.total and 0 < self.value < self.total:
+        if self.time_left and self.total and 0 < self.value < self.total:
             left = elapsed * (self.total - self.value) / self.value
             line += f", about {_clock(left)} left"
         print(line + "]", file=self.stream, flush=True)

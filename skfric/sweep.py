@@ -660,19 +660,18 @@ def _drive(client, todo, cases, params, root, threads, every_s, every_steps, pro
 
 
 class _SweepBar:
-    """One tqdm line: cases done / running (with their U) / failed, and the time left."""
+    """The sweep's progress: cases done / running (with their U) / failed, and the time
+    left (see :class:`skfric.progress.Progress`)."""
 
     def __init__(self, root, cases, params, todo, enabled):
+        from .progress import Progress
         self.root, self.cases, self.params, self.todo = Path(root), cases, params, todo
-        self.start = time.monotonic()
-        self.bar = None
-        if enabled:
-            from tqdm import tqdm
-            self.bar = tqdm(total=len(cases), unit="case", desc="sweep")
+        self.progress = Progress("sweep cases", total=len(cases), enabled=enabled,
+                                 time_left=False)
         self._last = -math.inf
 
     def update(self):
-        if self.bar is None or time.monotonic() - self._last < 1.0:
+        if not self.progress.enabled or time.monotonic() - self._last < 1.0:
             return
         self._last = time.monotonic()
         rows = collect(self.root, self.cases, self.params)
@@ -691,7 +690,6 @@ class _SweepBar:
             running.append(f"{case.name} U={info['U']:.4g}")
             if frac > 0:
                 left_s.append(info["wall_s"] * (1 - frac) / frac)
-        self.bar.n = done + failed
         walls = [r["wall_s"] for r in rows if r["status"] == "completed" and r["wall_s"]]
         queued = len(status) - done - failed - len(running)
         if left_s or (walls and queued):
@@ -701,10 +699,10 @@ class _SweepBar:
             eta = f", about {left / 60:.0f} min left"
         else:
             eta = ""
-        self.bar.set_postfix_str(f"failed {failed}, running {len(running)}: "
-                                 + "; ".join(running) + eta, refresh=True)
+        self.progress.update(done + failed, f"failed {failed}, running {len(running)}"
+                             + (": " + "; ".join(running) if running else "") + eta)
 
     def close(self):
-        if self.bar is not None:
-            self.update()
-            self.bar.close()
+        self._last = -math.inf
+        self.update()
+        self.progress.close()
