@@ -154,8 +154,12 @@ def test_stop_after_events_ends_the_run_once_the_drop_is_over():
         params.replace(stop_after_events=0)
 
 
-def test_sigterm_keeps_the_record_and_the_run_resumes_to_the_end(tmp_path):
+def test_sigterm_keeps_the_record_and_the_run_resumes_bit_for_bit(tmp_path):
+    """Catches an interrupted run that loses or repeats record rows on its way out or on
+    resume: the stopped-and-resumed series must equal an uninterrupted run's, bit for bit
+    (a check that the U column only grows would pass a lost stretch)."""
     out = tmp_path / "run"
+    reference = _skfric(*CLI_CASE, "--out", str(tmp_path / "reference"))
     run = _skfric(*CLI_CASE, "--out", str(out))
     deadline = time.monotonic() + 120
     while not checkpoint.files(out / "checkpoints") and run.poll() is None \
@@ -170,11 +174,14 @@ def test_sigterm_keeps_the_record_and_the_run_resumes_to_the_end(tmp_path):
     assert stopped["status"] == "interrupted" and stopped["steps"] > 0
     resumed = _skfric("--resume", str(out), "--quiet", "--threads", "1")
     assert resumed.wait(timeout=300) == 0
+    assert reference.wait(timeout=300) == 0
     done = Result.load(out).summary
-    assert done["status"] == "completed" and done["steps"] > stopped["steps"] - 4000
-    # the record goes on from the checkpoint: no row is repeated or lost
-    U = Result.load(out).series["U"]
-    assert np.all(np.diff(U) > 0) and U[-1] >= 0.0012
+    assert done["status"] == "completed" and done["steps"] > stopped["steps"]
+    a, b = _series(tmp_path / "reference"), _series(out)
+    assert a.keys() == b.keys()
+    for name in a:
+        np.testing.assert_array_equal(a[name], b[name], err_msg=name)
+    assert done["mu_m"] == Result.load(tmp_path / "reference").summary["mu_m"]
 
 
 def test_a_resumed_run_may_go_further_than_its_u_end(checkpointed):
