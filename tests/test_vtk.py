@@ -84,9 +84,16 @@ def test_block_frames_carry_the_state(written):
         assert mesh.cell_data["strain"].shape == (ncell, 9)
         assert mesh.cell_data["stress"].shape == (ncell, 9)
         assert mesh.cell_data["von_mises"].shape == (ncell,)
-    # under the top pressure the mean vertical stress is compressive, about -P_ext
-    szz = mesh.cell_data["stress"][:, 8]
-    assert np.mean(szz) == pytest.approx(-sim.params.loading.p_ext, rel=0.1)
+    # Discrete equilibrium makes the volume mean of sigma_zz exact: sum_e V_e sigma_e =
+    # sum_i x_i (x) f_i for P1 elements, and of the nodal forces only the top load (at
+    # z = H) has a z-moment, so mean sigma_zz = -P_ext up to the inertia of the decaying
+    # relaxation (measured 1.1e-5 at the first frame, 4e-9 at the last). The tetrahedra all
+    # have the same volume, so the plain mean is the volume mean. A wrong stress component
+    # order, Lame constant or viscous term fails this.
+    for k in range(len(states)):
+        mesh = pv.read(str(folder / f"block_{k:05d}.vtu"))
+        szz = mesh.cell_data["stress"][:, 8]
+        assert np.mean(szz) == pytest.approx(-sim.params.loading.p_ext, rel=1e-4)
 
 
 def test_strain_and_stress_of_an_affine_field_are_exact(tmp_path):
