@@ -80,12 +80,16 @@ def test_implicit_integrator_matches_explicit_mu_m_within_1_percent(first_events
     assert first_events[10][0] == pytest.approx(reference, rel=0.01)
 
 
-def test_halving_the_implicit_step_exposes_a_step_that_is_too_large(first_events):
-    """At 20x the first mu_M is 3-4 % low; the check the docs prescribe (halve dt_factor and
-    compare) sees it, and the halved step agrees with the explicit run."""
+def test_halving_the_implicit_step_bounds_its_error(first_events):
+    """The check the docs prescribe (halve dt_factor and compare) must bound the error of
+    the larger step: for a first-order error the difference between 20x and 10x is about
+    half the error at 20x, so the error is at most 2.5 times the difference (plus 0.2 % for
+    the explicit reference's own step error). Measured: 20x is 3-4 % low, 10x +0.3 %. Catches
+    a step error that halving does not reveal; a more accurate integrator passes too."""
     reference = first_events["explicit"][0]
-    assert abs(first_events[20][0] / reference - 1) > 0.01
-    assert abs(first_events[20][0] / first_events[10][0] - 1) > 0.01
+    error = abs(first_events[20][0] - reference)
+    halving = abs(first_events[20][0] - first_events[10][0])
+    assert error <= 2.5 * halving + 2e-3 * reference
 
 
 def test_implicit_run_resumes_bit_for_bit(tmp_path):
