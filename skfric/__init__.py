@@ -2,14 +2,36 @@
 
 Reproduces Iwashita, Matsukawa & Otsuki, "Static friction coefficient depends on the external
 pressure and block shape due to precursor slip", Sci. Rep. 13, 2511 (2023).
+
+The top-level names are loaded on first use (PEP 562), so that ``import skfric.analysis``
+or ``import skfric.results`` does not compile the 3D kernels that :class:`Simulation` needs.
 """
+
+import importlib
 
 __version__ = "0.1.0"
 
-from .params import Geometry, Loading, Material, Numerics, SimulationParams  # noqa: E402
-from .presets import PRESETS, default_params, preset  # noqa: E402
-from .results import Result  # noqa: E402
-from .simulation import Simulation, SimulationError, run  # noqa: E402
+#: Public name -> the submodule that defines it.
+_LAZY = {
+    "Geometry": "params", "Loading": "params", "Material": "params", "Numerics": "params",
+    "SimulationParams": "params",
+    "PRESETS": "presets", "default_params": "presets", "preset": "presets",
+    "Result": "results",
+    "Simulation": "simulation", "SimulationError": "simulation", "run": "simulation",
+}
 
-__all__ = ["Geometry", "Loading", "Material", "Numerics", "SimulationParams", "PRESETS",
-           "default_params", "preset", "Result", "Simulation", "SimulationError", "run"]
+__all__ = list(_LAZY)
+
+
+def __getattr__(name: str):
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f".{module}", __name__), name)
+    # cache it: later look-ups no longer reach __getattr__
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(__all__))

@@ -1,6 +1,7 @@
 """Off-screen pyvista renderings: interface maps, the deformed block, interface animations.
 
-Nothing here needs a display. pyvista's VTK wheel (VTK >= 9.4) picks its OpenGL window at run
+Needs the ``viz`` extra (``pip install 'skfric[viz]'``: pyvista and VTK); pyvista is imported
+on first use, so importing this module works without it. Nothing here needs a display. pyvista's VTK wheel (VTK >= 9.4) picks its OpenGL window at run
 time: X11 when ``DISPLAY`` is set, else EGL, else OSMesa. On a headless Debian/Ubuntu machine
 EGL with Mesa's software rasteriser (llvmpipe) works after
 ``apt-get install -y libegl1 libegl-mesa0 libgl1-mesa-dri``; :func:`configure_offscreen`
@@ -24,6 +25,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .optional import require
+
 #: Colour maps and ranges of the interface fields: (cmap, vmin, vmax or None for the data's
 #: max, or a law key to read the limit from, title).
 FIELD_STYLE = {
@@ -45,7 +48,7 @@ def configure_offscreen():
     if not os.environ.get("DISPLAY") and "VTK_DEFAULT_OPENGL_WINDOW" not in os.environ:
         if ctypes.util.find_library("EGL"):
             os.environ["VTK_DEFAULT_OPENGL_WINDOW"] = "vtkEGLRenderWindow"
-    import pyvista as pv
+    pv = require("pyvista", "viz", "skfric.viz")
     pv.OFF_SCREEN = True
     return pv
 

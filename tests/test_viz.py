@@ -108,3 +108,22 @@ def test_bad_snapshot_and_field(tmp_path):
         viz.render_interface(r, tmp_path / "x.png", snapshot=5)
     with pytest.raises(ValueError, match="field"):
         viz.render_interface(r, tmp_path / "x.png", field="nope")
+
+
+def test_missing_pyvista_names_the_viz_extra():
+    """Catches a missing pyvista that fails with a bare ModuleNotFoundError (or at import of
+    skfric.viz) instead of naming the ``viz`` extra."""
+    import subprocess
+    import sys
+
+    code = ("import sys\n"
+            "sys.modules['pyvista'] = None  # as if it were not installed\n"
+            "from skfric import viz\n"
+            "try:\n"
+            "    viz.render_interface(None, 'map.png')\n"
+            "except ImportError as err:\n"
+            "    print(err)\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=300)
+    assert out.returncode == 0, out.stderr
+    assert "'pyvista'" in out.stdout and "pip install 'skfric[viz]'" in out.stdout
