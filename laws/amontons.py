@@ -67,8 +67,10 @@ class VelocityWeakening(FrictionLaw):
 
     Parameters
     ----------
-    mu_s, mu_k : float or array
-        Local static and kinetic friction coefficients, ``0 <= mu_k <= mu_s``.
+    mu_s : float or array
+        Local static friction coefficient, ``>= mu_k``.
+    mu_k : float or array
+        Local kinetic friction coefficient, ``0 <= mu_k <= mu_s``.
     v_c : float or array
         Characteristic velocity of the weakening, ``> 0`` (speed units).
     v_e : float or array
@@ -112,8 +114,10 @@ class Coulomb(FrictionLaw):
 
     Parameters
     ----------
-    mu_s, mu_k : float or array
-        ``0 <= mu_k <= mu_s``.
+    mu_s : float or array
+        Static friction coefficient, ``>= mu_k``.
+    mu_k : float or array
+        Kinetic friction coefficient, ``0 <= mu_k <= mu_s``.
     """
 
     mu_s: float = 0.38

@@ -227,7 +227,7 @@ class ImplicitViscosityLoop(ContactLoop):
         Time step (time units); may exceed the explicit limit :func:`skfric.loop.stable_dt`.
     theta : float
         Weight of the new velocity in the damping force, in ``[1/2, 1]``.
-    interface : {"split", "condensed"}
+    interface : {"condensed", "split"}
         How the rod, contact and friction corrections are applied.
 
         * ``"split"``: :func:`skfric.kernels.constrain_and_update` on the trial velocity,
@@ -240,10 +240,12 @@ class ImplicitViscosityLoop(ContactLoop):
     solver : {"banded", "splu"}
         Factorisation of the (interior) system: banded Cholesky after reverse
         Cuthill-McKee renumbering, or SuperLU (COLAMD ordering). Factorised once.
-    max_sweeps, tol : int, float
-        Projected Gauss-Seidel limits of the ``"condensed"`` interface: at most
-        ``max_sweeps`` sweeps, stop when the largest impulse change is below ``tol`` times
-        the largest impulse.
+    max_sweeps : int
+        Projected Gauss-Seidel limit of the ``"condensed"`` interface: at most
+        ``max_sweeps`` sweeps.
+    tol : float
+        Projected Gauss-Seidel tolerance: stop when the largest impulse change is below
+        ``tol`` times the largest impulse.
 
     Attributes
     ----------
@@ -406,8 +408,14 @@ def implicit_simulation(params, dt: float | None = None, dt_factor: float | None
     dt_factor : float or None
         If ``dt`` is None: the step as a multiple of the explicit stable step
         ``Simulation.dt_stable``.
-    theta, interface, solver, **kwargs
+    theta : float
         See :class:`ImplicitViscosityLoop`.
+    interface : {"condensed", "split"}
+        See :class:`ImplicitViscosityLoop`.
+    solver : {"banded", "splu"}
+        See :class:`ImplicitViscosityLoop`.
+    **kwargs
+        Further arguments of :class:`ImplicitViscosityLoop` (``max_sweeps``, ``tol``).
 
     Returns
     -------

@@ -49,8 +49,12 @@ class Geometry:
 
     Parameters
     ----------
-    L, W, H : float
-        Length (along y, the pushing direction), width (x) and height (z) of the block.
+    L : float
+        Length of the block along y, the pushing direction.
+    W : float
+        Width of the block along x.
+    H : float
+        Height of the block along z.
     dx : float
         Side of the cubes (each split into six tetrahedra); ``L/dx``, ``W/dx``, ``H/dx`` whole.
     """
@@ -245,8 +249,14 @@ class SimulationParams:
 
     Parameters
     ----------
-    geometry, material, loading, numerics
-        See their classes.
+    geometry : Geometry
+        Block and mesh.
+    material : Material
+        Elastic and viscous constants.
+    loading : Loading
+        Top pressure and rod.
+    numerics : Numerics
+        Time stepping and recording.
     law : laws.FrictionLaw
         Local friction law at the bottom.
     u_end : float

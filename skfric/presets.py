@@ -35,13 +35,23 @@ def preset(name: str = "iwashita2023", *, L: float = 1.0, W: float = 2.0, H: flo
     Parameters
     ----------
     name : {"iwashita2023", "iwashita2023-corrected"}
-    L, W, H, dx : float
-        Block and mesh (units of the preset: ``H = 1`` by default).
+    L : float
+        Block length along the push (units of the preset: ``H = 1`` by default).
+    W : float
+        Block width.
+    H : float
+        Block height.
+    dx : float
+        Mesh spacing (side of the cubes).
     p_ext : float
         Top pressure in units of ``E``.
     v_rod : float or None
         Rod speed; None takes the preset's. The law's ``v_e`` follows ``0.025 v_rod``.
-    u_end, snapshot_u, stop_after_events
+    u_end : float
+        See :class:`skfric.params.SimulationParams`.
+    snapshot_u : tuple of float
+        See :class:`skfric.params.SimulationParams`.
+    stop_after_events : int or None
         See :class:`skfric.params.SimulationParams`.
     law : laws.FrictionLaw or None
         None takes the preset's velocity-weakening law.

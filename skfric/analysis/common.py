@@ -102,8 +102,10 @@ class ModelParams:
         Viscosities (Methods, eq. sigma_V), ``eta1 > 0``, ``eta2 >= 0``.
     H : float
         Block height, ``> 0`` (length units); the thickness parameters ``alpha`` multiply it.
-    mu_s, mu_k : float
-        Local static and kinetic friction coefficients, ``0 <= mu_k < mu_s``.
+    mu_s : float
+        Local static friction coefficient, ``> mu_k``.
+    mu_k : float
+        Local kinetic friction coefficient, ``0 <= mu_k < mu_s``.
     v_c : float
         Characteristic velocity of the velocity weakening (Methods, eq. mu_v), ``> 0``.
     v_rod : float

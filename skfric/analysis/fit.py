@@ -55,7 +55,8 @@ def fit_alpha(model: str, p_ext, mu_m, size, params: ModelParams = PAPER, *,
 
     Parameters
     ----------
-    model : {"large-l", "large-w", "otsuki2013"}
+    model : str
+        One of ``"large-l"``, ``"large-w"``, ``"otsuki2013"``.
     p_ext : array_like
         External pressures ``> 0`` of the data (stress units).
     mu_m : array_like

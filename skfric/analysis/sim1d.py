@@ -304,7 +304,8 @@ def build_chain(model: str, p_ext: float, size: float, alpha: float, dx: float,
 
     Parameters
     ----------
-    model : {"large-l", "large-w", "otsuki2013"}
+    model : str
+        One of ``"large-l"``, ``"large-w"``, ``"otsuki2013"``.
     p_ext : float
         External pressure ``P_ext > 0`` (stress units).
     size : float
