@@ -1,9 +1,18 @@
 site_name: skfric
 site_description: Frictional sliding of a 3D viscoelastic block on a rigid substrate (FEM)
+site_url: https://skfric.github.io/skfric/
+repo_url: https://github.com/skfric/skfric
 docs_dir: docs
 strict: true
 theme:
   name: readthedocs
+  # highlight.js would come from a CDN: the code is highlighted at build time (Pygments)
+  highlightjs: false
+# the hooks are build code, not pages
+exclude_docs: |
+  /hooks/
+hooks:
+  - docs/hooks/offline.py
 nav:
   - Home: index.md
   - Quick start: quickstart.md
@@ -28,5 +37,11 @@ markdown_extensions:
       generic: true
   - admonition
   - tables
+  - pymdownx.highlight:
+      use_pygments: true
+  - pymdownx.superfences
+# both written into the site by docs/hooks/offline.py: the site works offline
 extra_javascript:
-  - https://cdn.jsdelivr.net/npm/mathjax@3/es5/tex-mml-chtml.js
+  - js/mathjax/tex-mml-chtml.js
+extra_css:
+  - css/pygments.css
