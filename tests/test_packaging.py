@@ -65,7 +65,7 @@ def test_heavy_packages_are_extras_and_the_test_extra_brings_them():
     assert any(d.startswith("pyvista") for d in extras["viz"])
     assert any(d.startswith("dask[distributed]") for d in extras["sweep"])
     assert extras["all"] == ["skfric[viz,sweep]"]
-    assert "skfric[all]" in extras["test"]
+    assert "skfric[all,docs]" in extras["test"]
 
 
 def test_require_names_the_extra():
