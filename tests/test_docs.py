@@ -12,7 +12,8 @@ the rendered page):
 
 * ``<!-- slow -->``: the block takes more than a few seconds (a full simulation, say); it
   becomes a ``slow`` case (``python -m pytest -m slow``). A fast case does not run the
-  earlier slow blocks of its page, so a fast block must not depend on a slow one.
+  earlier slow blocks of its page, so a fast block must not depend on a slow one. A fast
+  case that runs past ``FAST_LIMIT_S`` fails and names the block to mark.
 * ``<!-- skip: reason -->``: the block cannot run here (it needs a cluster or a package
   that the tests do not install); the case is skipped with the reason. Earlier cases do
   not run it either.
@@ -27,7 +28,10 @@ stylesheet from another host (MathJax comes with the site).
 from __future__ import annotations
 
 import ast
+import contextlib
+import linecache
 import re
+import signal
 import subprocess
 import sys
 import types
@@ -38,6 +42,9 @@ import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 PAGES = sorted((ROOT / "docs").glob("*.md")) + [ROOT / "README.md"]
+
+#: Seconds a case without the slow mark may take (its earlier blocks included).
+FAST_LIMIT_S = 60
 
 _FENCE = re.compile(r"^```(\S*)\s*$")
 _MARK = re.compile(r"^<!--\s*(slow|skip:\s*(?P<reason>.+?))\s*-->\s*$")
@@ -87,9 +94,39 @@ def _cases():
             yield pytest.param(blocks[:k], block, marks=marks, id=f"{block.page}:{block.line}")
 
 
+class SlowBlock(Exception):
+    """A block without the slow mark ran past FAST_LIMIT_S."""
+
+
 def _run(block: Block, namespace: dict):
-    code = compile(block.source, f"{block.page}:{block.line}", "exec")
+    filename = f"{block.page}:{block.line}"
+    # tracebacks then show the page's lines
+    linecache.cache[filename] = (len(block.source), None, block.source.splitlines(True),
+                                 filename)
+    code = compile(block.source, filename, "exec")
     exec(code, namespace)  # noqa: S102 -- the documentation's own examples
+
+
+@contextlib.contextmanager
+def _time_limit(seconds: float | None, running: list):
+    """Raise SlowBlock in the block that is still running after ``seconds`` (None: no
+    limit; so is a platform without SIGALRM)."""
+    if seconds is None or not hasattr(signal, "SIGALRM"):
+        yield
+        return
+
+    def expire(signum, frame):
+        block = running[-1]
+        raise SlowBlock(f"{block.page}:{block.line} ran past {seconds} s: mark it with "
+                        "<!-- slow --> on the line before its fence, or make it smaller")
+
+    previous = signal.signal(signal.SIGALRM, expire)
+    signal.setitimer(signal.ITIMER_REAL, seconds)
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, previous)
 
 
 @pytest.mark.parametrize("earlier, block", list(_cases()))
@@ -102,11 +139,12 @@ def test_doc_block_runs(earlier, block, tmp_path, monkeypatch):
     name = f"docs_{Path(block.page).stem}_{block.line}"
     module = types.ModuleType(name)
     monkeypatch.setitem(sys.modules, name, module)
-    for previous in earlier:
-        if previous.skip or (previous.slow and not block.slow):
-            continue
-        _run(previous, module.__dict__)
-    _run(block, module.__dict__)
+    todo = [b for b in earlier if not b.skip and (block.slow or not b.slow)] + [block]
+    running = []
+    with _time_limit(None if block.slow else FAST_LIMIT_S, running):
+        for b in todo:
+            running.append(b)
+            _run(b, module.__dict__)
 
 
 def test_marks_are_parsed():
@@ -222,3 +260,17 @@ def test_site_loads_nothing_from_another_host(site):
     assert script.is_file() and script.stat().st_size > 500_000
     fonts = script.parent / "output" / "chtml" / "fonts" / "woff-v2"
     assert (fonts / "MathJax_Main-Regular.woff").is_file()
+
+
+def test_time_limit_stops_an_unmarked_slow_block():
+    """Catches a time limit that never fires, so that an unmarked full simulation would sit
+    in the default suite for minutes."""
+    import time
+
+    block = Block(page="page.md", line=3, source="")
+    start = time.perf_counter()
+    with pytest.raises(SlowBlock, match="page.md:3 ran past 0.2 s"):
+        with _time_limit(0.2, [block]):
+            while time.perf_counter() - start < 5:
+                sum(range(1000))
+    assert time.perf_counter() - start < 2
