@@ -8,6 +8,7 @@ or ``import skfric.results`` does not compile the 3D kernels that :class:`Simula
 """
 
 import importlib
+import importlib.util
 
 __version__ = "0.1.0"
 
@@ -25,9 +26,13 @@ __all__ = list(_LAZY)
 
 def __getattr__(name: str):
     module = _LAZY.get(name)
-    if module is None:
+    if module is not None:
+        value = getattr(importlib.import_module(f".{module}", __name__), name)
+    elif not name.startswith("_") and importlib.util.find_spec(f"{__name__}.{name}"):
+        # a submodule, as ``skfric.presets`` after a plain ``import skfric``
+        value = importlib.import_module(f".{name}", __name__)
+    else:
         raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(f".{module}", __name__), name)
     # cache it: later look-ups no longer reach __getattr__
     globals()[name] = value
     return value

@@ -93,8 +93,9 @@ def test_analysis_does_not_load_the_3d_kernels():
 
 
 def test_top_level_names_resolve_lazily():
-    """Catches a lazy top-level name that no longer reaches its object, or that vanished
-    from ``dir(skfric)`` or ``from skfric import *``."""
+    """Catches a lazy top-level name that no longer reaches its object, vanished from
+    ``dir(skfric)`` or ``from skfric import *``, or a submodule no longer reachable as an
+    attribute of the package."""
     from skfric.params import Geometry
     from skfric.simulation import Simulation
 
@@ -105,6 +106,8 @@ def test_top_level_names_resolve_lazily():
     assert set(skfric.__all__) <= set(namespace)
     with pytest.raises(AttributeError, match="no_such_name"):
         skfric.no_such_name  # noqa: B018
+    # submodules stay reachable as attributes after a plain ``import skfric``
+    assert skfric.presets.preset is skfric.preset
 
 
 def test_python_m_skfric_help():
