@@ -5,7 +5,8 @@ Code blocks
 Every ```` ```python ```` block of ``docs/*.md`` and ``README.md`` is one test case, named
 ``page.md:line``. A case runs in a new temporary working directory, in a fresh module
 namespace: first the earlier blocks of the same page, in order, then its own block, so a
-block may use what the page defined before it. Other fences (``bash``, ``text``) are not run.
+block may use what the page defined before it. Each block runs from a file of its own
+(``page_line.py`` in that directory), as a reader's script would. Other fences (``bash``, ``text``) are not run.
 
 An HTML comment on the line just before the opening fence marks a block (it does not show in
 the rendered page):
@@ -29,7 +30,6 @@ from __future__ import annotations
 
 import ast
 import contextlib
-import linecache
 import re
 import signal
 import subprocess
@@ -98,12 +98,12 @@ class SlowBlock(Exception):
     """A block without the slow mark ran past FAST_LIMIT_S."""
 
 
-def _run(block: Block, namespace: dict):
-    filename = f"{block.page}:{block.line}"
-    # tracebacks then show the page's lines
-    linecache.cache[filename] = (len(block.source), None, block.source.splitlines(True),
-                                 filename)
-    code = compile(block.source, filename, "exec")
+def _run(block: Block, namespace: dict, folder: Path):
+    # from a real file, as a reader would run it: numba caches a jitted function (the laws'
+    # slip kernels) only when its source file exists, and tracebacks show the lines
+    path = folder / f"{Path(block.page).stem}_{block.line}.py"
+    path.write_text(block.source)
+    code = compile(block.source, str(path), "exec")
     exec(code, namespace)  # noqa: S102 -- the documentation's own examples
 
 
@@ -144,7 +144,7 @@ def test_doc_block_runs(earlier, block, tmp_path, monkeypatch):
     with _time_limit(None if block.slow else FAST_LIMIT_S, running):
         for b in todo:
             running.append(b)
-            _run(b, module.__dict__)
+            _run(b, module.__dict__, tmp_path)
 
 
 def test_marks_are_parsed():
