@@ -14,6 +14,7 @@ import laws
 
 from . import __version__, figures_cli, presets, sweep_cli
 from .arglist import ListArg
+from .optional import MissingExtraError
 from .params import INTEGRATORS
 from .analysis import theory_cli
 
@@ -334,7 +335,7 @@ def main(argv=None) -> int:
             return figures_cli.main(args)
         if args.command == "sweep":
             return sweep_cli.main(args)
-    except ValueError as err:  # invalid parameters: a clear message, no traceback
+    except (ValueError, MissingExtraError) as err:  # a clear message, no traceback
         parser.exit(2, f"skfric {args.command}: error: {err}\n")
     return 0
 

@@ -14,6 +14,10 @@ import importlib
 from types import ModuleType
 
 
+class MissingExtraError(ImportError):
+    """An optional package is missing; the message says which extra installs it."""
+
+
 def require(module: str, extra: str, what: str) -> ModuleType:
     """Import an optional module, or say which extra provides it.
 
@@ -33,13 +37,14 @@ def require(module: str, extra: str, what: str) -> ModuleType:
 
     Raises
     ------
-    ImportError
-        When the module (or one of its own dependencies) is missing; the message names the
-        package and the ``pip install 'skfric[extra]'`` command.
+    MissingExtraError
+        An ``ImportError`` raised when the module (or one of its own dependencies) is
+        missing; the message names the package and the ``pip install 'skfric[extra]'``
+        command.
     """
     try:
         return importlib.import_module(module)
     except ImportError as err:
         package = module.split(".")[0]
-        raise ImportError(f"{what} needs the optional package {package!r}: "
+        raise MissingExtraError(f"{what} needs the optional package {package!r}: "
                           f"pip install 'skfric[{extra}]'") from err

@@ -554,8 +554,11 @@ def run_sweep(cases: Sequence[Case], root, *, scheduler: str | None = None,
         workers x threads fits the machine.
     retries : int
         How many times a case whose worker died is started again (from its checkpoint).
-    checkpoint_every_s, checkpoint_every_steps
-        Checkpoint period of each case (see :class:`skfric.checkpoint.Checkpointer`).
+    checkpoint_every_s : float
+        Checkpoint period of each case in seconds of wall time (see
+        :class:`skfric.checkpoint.Checkpointer`).
+    checkpoint_every_steps : int or None
+        Checkpoint period of each case in steps (None: by wall time only).
     progress : bool
         Show one progress bar for the sweep (cases done, running with their U, failed,
         estimated time left).
@@ -583,6 +586,10 @@ def run_sweep(cases: Sequence[Case], root, *, scheduler: str | None = None,
     if workers is not None and not (isinstance(workers, int) and workers >= 1):
         raise ValueError(f"workers = {workers!r} is outside the allowed range: integers >= 1")
     from .checkpoint import Checkpointer
+    from .optional import require
+    # before any work: a sweep without the [sweep] extra stops with the install command
+    dask = require("dask", "sweep", "skfric sweep")
+    distributed = require("distributed", "sweep", "skfric sweep")
     # a checkpoint period out of range is an error of the sweep, not of each case
     Checkpointer(root, every_steps=checkpoint_every_steps, every_s=checkpoint_every_s)
     # workers elsewhere (on a cluster) know nothing of this process's working directory
@@ -601,9 +608,6 @@ def run_sweep(cases: Sequence[Case], root, *, scheduler: str | None = None,
     for case in todo:  # so that a case whose worker dies at once still has its settings
         write_case_record(root / "cases" / case.name, case, params[case.name])
 
-    import dask
-    from distributed import Client, LocalCluster
-
     from .simulation import interrupt_on_sigterm
 
     cpus = os.cpu_count() or 1
@@ -613,11 +617,11 @@ def run_sweep(cases: Sequence[Case], root, *, scheduler: str | None = None,
     with dask.config.set({"distributed.scheduler.allowed-failures": retries}), \
             interrupt_on_sigterm():
         if scheduler is None:
-            cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
-                                   dashboard_address=":0")
-            client = Client(cluster)
+            cluster = distributed.LocalCluster(n_workers=n_workers, threads_per_worker=1,
+                                               processes=True, dashboard_address=":0")
+            client = distributed.Client(cluster)
         else:
-            cluster, client = None, Client(scheduler)
+            cluster, client = None, distributed.Client(scheduler)
         try:
             rows = _drive(client, todo, cases, params, root, threads, checkpoint_every_s,
                           checkpoint_every_steps, progress, on_started)

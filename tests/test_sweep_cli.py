@@ -227,3 +227,17 @@ def test_a_list_of_laws_runs_one_case_per_law(tmp_path):
     law = _summary(out / "cases" / names[1])["params"]["law"]
     assert (law["name"], law["mu_s"], law["v_c"]) == ("velocity-weakening", 0.4, 1e-3)
     assert _summary(out / "cases" / names[0])["params"]["law"]["name"] == "coulomb"
+
+
+def test_a_sweep_without_the_sweep_extra_names_it(tmp_path, monkeypatch, capsys):
+    """Catches a sweep that fails with a bare ImportError (or a traceback) when dask is not
+    installed, instead of naming the extra that installs it, or that fails only after
+    writing case folders."""
+    import sys
+    monkeypatch.setitem(sys.modules, "distributed", None)  # import distributed now fails
+    with pytest.raises(SystemExit) as exc:
+        cli.main(["sweep", "--out", str(tmp_path / "s"), "--L", "0.2", "--W", "0.2",
+              "--u-end", "1e-5", "--quiet"])
+    assert exc.value.code == 2
+    assert "pip install 'skfric[sweep]'" in capsys.readouterr().err
+    assert not (tmp_path / "s" / "cases").exists()
