@@ -103,3 +103,37 @@ def test_a_block_run_blows_up_just_above_dt_stable():
     slow = energy_growth(loop_at(sim, 0.95 * sim.dt_stable))
     assert fast > RUNAWAY
     assert slow < 2.0
+
+
+#: mu_M (first peak of F_T / F_N) of the unit cube pushed by a centred rod of side H/2,
+#: measured: 0.2727 (H/4), 0.2972 (H/8), 0.3015 (H/10). The changes, 0.0245 and 0.0043,
+#: follow first-order convergence: O(dx) predicts a ratio (1/8 - 1/10) / (1/4 - 1/8) = 0.2
+#: between them (measured 0.18).
+MU_M_MEASURED = {0.25: 0.2727, 0.125: 0.2972, 0.1: 0.3015}
+
+
+@pytest.mark.slow
+def test_mu_m_converges_with_the_mesh():
+    """mu_M at H/4, H/8 and H/10 (about a minute): it rises towards a limit, the change from
+    H/8 to H/10 is less than half the change from H/4 to H/8 (first order predicts 0.2), and
+    the first-order (Richardson) estimate of the limit from H/8 and H/10 is within 10 % of
+    the H/10 value (measured: 0.319, 5.7 % above it).
+
+    Catches a mesh-dependent error in the interface (tributary areas, nodal masses or the
+    friction scaling with dx) that would make mu_M drift instead of converge.
+    """
+    mu = {}
+    for dx in MU_M_MEASURED:
+        p = small_params(dx=dx, rod_side=0.5, u_end=0.02).replace(stop_after_events=1)
+        mu[dx] = skfric.run(p, threads=1).summary["mu_m_first"]
+    d1 = mu[0.125] - mu[0.25]
+    d2 = mu[0.1] - mu[0.125]
+    assert d1 > 0 and d2 > 0
+    assert d2 < 0.5 * d1, mu
+    # first order: mu(dx) = mu_0 - k dx, from the two finest meshes
+    limit = mu[0.1] + d2 * 0.1 / (0.125 - 0.1)
+    assert abs(limit / mu[0.1] - 1) < 0.1, (mu, limit)
+    # the runs are deterministic; 5e-3 (a fifth of the H/4 -> H/8 change) allows for other
+    # platforms and harmless changes of the loop, not for a change of the converged answer
+    for dx, value in MU_M_MEASURED.items():
+        assert mu[dx] == pytest.approx(value, abs=5e-3)
