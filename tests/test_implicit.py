@@ -5,6 +5,7 @@ import re
 import numpy as np
 import pytest
 
+import laws
 import skfric
 from skfric import Numerics, Simulation
 from skfric.checkpoint import Checkpointer
@@ -32,13 +33,33 @@ def u_explicit(params):
     return _relaxed(skfric.Simulation(params).loop)
 
 
-def test_condensed_relaxation_matches_explicit(params, u_explicit):
-    """Backward Euler on C at 50x the explicit step relaxes to the explicit static state."""
-    sim = implicit_simulation(params, dt_factor=50, theta=1.0)
+def _without_rigid_slides(u, points):
+    """``u`` (ndof,) less its rigid in-plane motion (translation in x, y and rotation about
+    z), which a frictionless block under a vertical load leaves undetermined."""
+    u = u.reshape(-1, 3).copy()
+    arm = points[:, :2] - points[:, :2].mean(axis=0)
+    u[:, :2] -= u[:, :2].mean(axis=0)
+    turn = np.stack([-arm[:, 1], arm[:, 0]], axis=1)
+    u[:, :2] -= (u[:, :2] * turn).sum() / (turn * turn).sum() * turn
+    return u
+
+
+def test_condensed_relaxation_reaches_the_explicit_static_state():
+    """Backward Euler on C at 50x the explicit step relaxes to the explicit static state.
+
+    The static state does not depend on the damping, so both must reach the same one:
+    frictionless (a unique linear static problem up to rigid in-plane slides, removed here)
+    and relaxed to rest (t = 60: the slowest mode has decayed to 1e-11). Measured agreement
+    5e-11 relative; a wrong load, contact or stiffness term in either loop fails 1e-8.
+    """
+    frictionless = preset(L=0.2, W=0.2, dx=0.1, law=laws.ConstantFriction(0.0))
+    explicit = skfric.Simulation(frictionless)
+    sim = implicit_simulation(frictionless, dt_factor=50, theta=1.0)
     assert elastic_dt(sim.matrices) > 50 * sim.dt_stable  # the viscous limit is the binding one
-    u_im = _relaxed(sim.loop)
-    assert np.all(np.isfinite(u_im))
-    assert np.max(np.abs(u_im - u_explicit)) < 1e-2 * np.max(np.abs(u_explicit))
+    points = explicit.block.mesh.p.T
+    u_ex = _without_rigid_slides(_relaxed(explicit.loop, 60.0), points)
+    u_im = _without_rigid_slides(_relaxed(sim.loop, 60.0), points)
+    assert np.max(np.abs(u_im - u_ex)) < 1e-8 * np.max(np.abs(u_ex))
 
 
 def test_split_interface_is_inconsistent(params, u_explicit):
