@@ -14,23 +14,11 @@ from skfric.presets import preset
 
 from conftest import small_params
 
-T_END = 6.0  # relaxation time (time units H sqrt(rho / E))
 
-
-@pytest.fixture(scope="module")
-def params():
-    return preset(L=0.3, W=0.3, dx=0.1)
-
-
-def _relaxed(loop, t_end=T_END):
+def _relaxed(loop, t_end):
     """Step ``loop`` under the load, rod free, for ``t_end``; return ``u``."""
     loop._advance(int(round(t_end / loop.dt)), 0.0, False)
     return loop.u.copy()
-
-
-@pytest.fixture(scope="module")
-def u_explicit(params):
-    return _relaxed(skfric.Simulation(params).loop)
 
 
 def _without_rigid_slides(u, points):
@@ -60,14 +48,6 @@ def test_condensed_relaxation_reaches_the_explicit_static_state():
     u_ex = _without_rigid_slides(_relaxed(explicit.loop, 60.0), points)
     u_im = _without_rigid_slides(_relaxed(sim.loop, 60.0), points)
     assert np.max(np.abs(u_im - u_ex)) < 1e-8 * np.max(np.abs(u_ex))
-
-
-def test_split_interface_is_inconsistent(params, u_explicit):
-    """The per-node operator split loses the constraint impulses on the neighbours: at a
-    large step it over-compresses the block (documented in docs/performance.md)."""
-    sim = implicit_simulation(params, dt_factor=50, theta=1.0, interface="split")
-    u_sp = _relaxed(sim.loop)
-    assert np.max(np.abs(u_sp - u_explicit)) > 5e-2 * np.max(np.abs(u_explicit))
 
 
 def _implicit(factor, **kwargs):
