@@ -44,6 +44,11 @@ def test_paper_law_first_peak_between_mu_k_and_mu_s_and_drop_near_mu_k(paper_run
     assert len(mu_m) >= 2  # stick-slip repeats
     assert mu_k < mu_m[0] < mu_s
     assert paper_run.summary["mu_m_first"] == mu_m[0]
+    # the values of this mesh: the CSR operator gives them to 1e-12, halving the time step
+    # moves them by 4e-4 and 2.5e-3 (relative), the implicit integrator at 5x by 3e-3; a
+    # wrong law, nodal area or mass moves them by more than these bounds
+    assert mu_m[0] == pytest.approx(0.26866, rel=2e-3)
+    assert mu_m[1] == pytest.approx(0.35233, rel=5e-3)
     first = np.searchsorted(s["U"], paper_run.summary["U_at_mu_m"][0])
     second = np.searchsorted(s["U"], paper_run.summary["U_at_mu_m"][1])
     low = s["ratio"][first:second].min()
