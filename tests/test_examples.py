@@ -41,9 +41,10 @@ def test_swap_laws(tmp_path):
     # the laws made a difference on the same block: final F_T/F_N differ between laws
     finals = sorted(r[-1] for r in ratio.values())
     assert np.min(np.diff(finals)) > 1e-3
-    # the paper's law slips before U = 0.01 H with mu_K < mu_M < mu_S
+    # the paper's law slips before U = 0.01 H; the example's block is test_block's H/4 block,
+    # whose first peak is 0.26866 (bounded there by the time-step spread, 2e-3)
     law, result, _ = runs["velocity-weakening"]
-    assert result.mu_m and law.mu_k < result.mu_m[0] < law.mu_s
+    assert result.mu_m and result.mu_m[0] == pytest.approx(0.26866, rel=2e-3)
     # constant friction: Amontons, F_T/F_N saturates at mu (1 %: the block is still loading
     # its last nodes at U = 0.01 H)
     assert ratio["constant:coefficient=0.3"][-1] == pytest.approx(0.3, rel=0.01)
