@@ -241,3 +241,13 @@ def test_a_sweep_without_the_sweep_extra_names_it(tmp_path, monkeypatch, capsys)
     assert exc.value.code == 2
     assert "pip install 'skfric[sweep]'" in capsys.readouterr().err
     assert not (tmp_path / "s" / "cases").exists()
+
+
+def test_sweep_progress_off_a_terminal_is_plain_lines(tmp_path, capsys):
+    """Catches a sweep progress bar that writes carriage-return updates into a log."""
+    out = tmp_path / "sweep"
+    assert cli.main(["sweep", "--out", str(out), *TINY, "--workers", "1",
+                     "--threads-per-case", "1"]) == 0
+    err = capsys.readouterr().err
+    lines = [line for line in err.splitlines() if line.startswith("sweep cases: ")]
+    assert "\r" not in err and lines and lines[-1].startswith("sweep cases: 1/1")
