@@ -38,15 +38,17 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from . import events as ev  # noqa: E402
+from .analysis.models import ALPHA as _ALPHA  # noqa: E402
 from .results import Result  # noqa: E402
 
 #: Formats written by every ``fig*`` function.
 FORMATS = ("png", "pdf")
 
-#: The paper's thickness parameters (Figs. 2(b,c), 3(c,d); Supplementary Fig. S3).
-ALPHA_A = 0.2
-ALPHA_B = 0.2
-ALPHA_2013 = 0.05
+#: The paper's thickness parameters (Figs. 2(b,c), 3(c,d); Supplementary Fig. S3), as
+#: :data:`skfric.analysis.models.ALPHA` defines them.
+ALPHA_A = _ALPHA["large-l"]
+ALPHA_B = _ALPHA["large-w"]
+ALPHA_2013 = _ALPHA["otsuki2013"]
 
 _MARKERS = "osD^v<>ph"
 

@@ -14,7 +14,7 @@ pytestmark = pytest.mark.slow
 
 @pytest.mark.parametrize("model, size, p_ext", validate.ACCEPTANCE)
 def test_first_cycle_reproduces_eq_4_and_6_at_h40(model, size, p_ext):
-    row = validate.run_case(model, size, p_ext, dx=1 / 40)
+    row = validate.validation_row(model, size, p_ext, dx=1 / 40)
     assert abs(row["err_mu_m"]) < 0.03, row
     # the precursor before its final runaway (largest area while every speed <= 3 V_rod)
     assert abs(row["err_area_c_slow"]) < 0.05, row
@@ -26,9 +26,9 @@ def test_first_cycle_reproduces_eq_4_and_6_at_h40(model, size, p_ext):
 
 @pytest.mark.parametrize("model, size, p_ext", validate.CONVERGENCE)
 def test_grid_and_time_step_convergence(model, size, p_ext):
-    h40 = validate.run_case(model, size, p_ext, dx=1 / 40)
-    h80 = validate.run_case(model, size, p_ext, dx=1 / 80)
-    dt2 = validate.run_case(model, size, p_ext, dx=1 / 40, safety=0.25)
+    h40 = validate.validation_row(model, size, p_ext, dx=1 / 40)
+    h80 = validate.validation_row(model, size, p_ext, dx=1 / 80)
+    dt2 = validate.validation_row(model, size, p_ext, dx=1 / 40, safety=0.25)
     # measured (docs/analysis.md): H/40 -> H/80 moves mu_M by <= 0.84 % and the areas by
     # <= 1.8 %; dt/2 moves mu_M by <= 0.35 % (the peak falls in an oscillation burst) and the
     # areas by <= 0.14 %. Tolerances are about twice that.

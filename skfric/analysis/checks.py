@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import large_l, large_w, otsuki2013
+from . import large_l, large_w, models, otsuki2013
 from .common import PAPER, ModelParams
 
 #: Grid on which closed forms and implicit roots are compared.
@@ -46,7 +46,8 @@ def closed_vs_implicit(params: ModelParams = PAPER) -> list[dict]:
     """Closed forms against numerical roots of eqs. (4) and (11) over :data:`P_GRID` etc."""
     rows = []
     P, S, A = _grid()
-    for name, mod in (("large-l", large_l), ("large-w", large_w)):
+    for name in ("large-l", "large-w"):
+        mod = models.model(name)
         closed = mod.critical_area_closed(P, S, A, params)
         implicit = mod.critical_area_implicit(P, S, A, params)
         k = np.argmax(np.abs(closed - implicit) / implicit)
@@ -63,9 +64,8 @@ def stability_criterion(params: ModelParams = PAPER) -> list[dict]:
     ``A_c`` and real positive just above.
     """
     rows = []
-    cases = (("large-l", large_l, 4.0, 0.2), ("large-w", large_w, 4.0, 0.2),
-             ("otsuki2013", otsuki2013, 2.0, 0.05))
-    for name, mod, size, alpha in cases:
+    for name, size in (("large-l", 4.0), ("large-w", 4.0), ("otsuki2013", 2.0)):
+        mod, alpha = models.model(name), models.default_alpha(name)
         for p in (0.004, 0.012, 0.02):
             a_c = mod.critical_area_implicit(p, size, alpha, params)
             r1, r2 = mod.growth_rates(a_c, p, size, alpha, params)
@@ -95,10 +95,10 @@ def _tiny_area_pressure(mod, size, alpha, params, target=1e-7):
 def asymptotic_limits(params: ModelParams = PAPER) -> list[dict]:
     """Printed small-area formulas against the small-area limit of their implicit equation."""
     rows = []
-    cases = (("large-l", large_l, "eq. 5", "eq. 7", 4.0, 0.2),
-             ("large-w", large_w, "eq. 12", "eq. 13", 4.0, 0.2),
-             ("otsuki2013", otsuki2013, "S-eq. Ac_A0_2013", "eq. mu_p_1dl_2013", 2.0, 0.05))
-    for name, mod, eq_a, eq_mu, size, alpha in cases:
+    cases = (("large-l", "eq. 5", "eq. 7", 4.0), ("large-w", "eq. 12", "eq. 13", 4.0),
+             ("otsuki2013", "S-eq. Ac_A0_2013", "eq. mu_p_1dl_2013", 2.0))
+    for name, eq_a, eq_mu, size in cases:
+        mod, alpha = models.model(name), models.default_alpha(name)
         p = _tiny_area_pressure(mod, size, alpha, params)
         a_exact = mod.critical_area_implicit(p, size, alpha, params)
         a_asym = mod.critical_area_asymptotic(p, size, alpha, params)
@@ -115,7 +115,7 @@ def asymptotic_limits(params: ModelParams = PAPER) -> list[dict]:
         ss = np.log(mod.critical_area_implicit(p, size * f, alpha, params) / a_exact) / np.log(f)
         want_p, want_s = (-1 / 3, -2 / 3) if name == "otsuki2013" else (-0.5, -1.0)
         rows.append(_row(f"exponent of P_ext in {eq_a}", name, sp, want_p))
-        rows.append(_row(f"exponent of {'W' if name == 'large-w' else 'L'}/H in {eq_a}",
+        rows.append(_row(f"exponent of {models.SIZE_NAME[name]}/H in {eq_a}",
                          name, ss, want_s))
         if name == "otsuki2013":
             rows.append(_row("derived prefactor (pi^4/(4(pi^2-4)))^(1/3) / implicit limit",

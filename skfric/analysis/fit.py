@@ -13,10 +13,8 @@ import dataclasses
 
 import numpy as np
 
-from . import large_l, large_w, otsuki2013
+from . import models
 from .common import PAPER, ModelParams, check_params, positive
-
-_MU_M = {"large-l": large_l.mu_m, "large-w": large_w.mu_m, "otsuki2013": otsuki2013.mu_m}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -78,8 +76,7 @@ def fit_alpha(model: str, p_ext, mu_m, size, params: ModelParams = PAPER, *,
     from scipy.optimize import least_squares
 
     check_params(params)
-    if model not in _MU_M:
-        raise ValueError(f"model = {model!r} is not one of {', '.join(_MU_M)}")
+    predict = models.model(model).mu_m
     p_ext = np.atleast_1d(positive("p_ext", p_ext)).ravel()
     mu_data = np.atleast_1d(np.asarray(mu_m, dtype=float)).ravel()
     if mu_data.size != p_ext.size:
@@ -98,11 +95,10 @@ def fit_alpha(model: str, p_ext, mu_m, size, params: ModelParams = PAPER, *,
     if not (0.0 < lo < hi and np.isfinite(hi)):
         raise ValueError(f"bounds = {bounds!r}: need 0 < low < high < inf")
     if alpha0 is None:
-        alpha0 = otsuki2013.ALPHA if model == "otsuki2013" else large_l.ALPHA_A
+        alpha0 = models.default_alpha(model)
     alpha0 = float(positive("alpha0", alpha0))
     if not lo <= alpha0 <= hi:
         raise ValueError(f"alpha0 = {alpha0:g} is outside the allowed range [{lo:g}, {hi:g}]")
-    predict = _MU_M[model]
     sw = np.sqrt(w)
 
     # fit log(alpha): alpha enters as a power law in the small-area limit, so the residual

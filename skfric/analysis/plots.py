@@ -19,14 +19,12 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from . import large_l, large_w, otsuki2013
+from . import large_l, large_w, models, otsuki2013
 from .common import PAPER, ModelParams
 
 #: Pressure range of the paper's figures (``P_ext / E``).
 P_RANGE = (0.002, 0.022)
 SIZES = (1.0, 2.0, 4.0, 8.0)
-_MODULES = {"large-l": large_l, "large-w": large_w, "otsuki2013": otsuki2013}
-_SIZE_NAME = {"large-l": "L/H", "large-w": "W/H", "otsuki2013": "L/H"}
 
 
 def _friction_guides(ax, params):
@@ -76,7 +74,7 @@ def theory_figure(path=None, *, alpha_a: float = large_l.ALPHA_A,
     specs = (("large-l", "L/H = {:g}", "large-L model, W/H = 1", "2(b)", "3(c)"),
              ("large-w", "W/H = {:g}", "large-W model, L/H = 1", "2(c)", "3(d)"))
     for col, (model, fmt, title, fig_mu, fig_area) in enumerate(specs):
-        mod = _MODULES[model]
+        mod = models.model(model)
         alpha = alpha_a if model == "large-l" else alpha_b
         ax = axes[0, col]
         _lines(ax, mod, "mu_m", sizes, alpha, params, p, "-", fmt)
@@ -136,17 +134,15 @@ def model_figure(model: str, path=None, *, alpha: float | None = None, sizes=SIZ
 
     ``marks``: ``(p_ext, size, mu_m, area_c)`` tuples drawn as circles (e.g. 1D runs).
     """
-    if model not in _MODULES:
-        raise ValueError(f"model = {model!r} is not one of {', '.join(_MODULES)}")
-    mod = _MODULES[model]
+    mod = models.model(model)
     if alpha is None:
-        alpha = otsuki2013.ALPHA if model == "otsuki2013" else large_l.ALPHA_A
+        alpha = models.default_alpha(model)
     p = np.linspace(*p_range, 200)
     fig = Figure(figsize=(9, 3.8), layout="constrained")
     ax_mu, ax_a = fig.subplots(1, 2)
     for i, size in enumerate(sizes):
         c = f"C{i}"
-        lab = f"{_SIZE_NAME[model]} = {size / params.H:g}"
+        lab = f"{models.SIZE_NAME[model]}/H = {size / params.H:g}"
         ax_mu.plot(p, mod.mu_m(p, size, alpha, params), "-", color=c, lw=0.9, label=lab)
         ax_mu.plot(p, np.minimum(mod.mu_m_asymptotic(p, size, alpha, params), params.mu_s),
                    "--", color=c, lw=0.6)
@@ -174,7 +170,7 @@ def run_figure(run, path=None, *, title: str | None = None) -> Figure:
     """A 1D run against ``U``: ``F_T/F_N`` with the quasi-static theory branch and ``mu_M``
     of eq. (6), ``A/A_0`` with ``A_c/A_0``, and the largest slip speed with ``v_c``."""
     chain, params = run.chain, run.params
-    mod = _MODULES[chain.model]
+    mod = models.model(chain.model)
     size = 2 * chain.length if chain.model == "large-w" else chain.length
     U = run.column("U")
     fig = Figure(figsize=(7, 8), layout="constrained")

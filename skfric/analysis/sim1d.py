@@ -53,9 +53,9 @@ from numba import types
 import laws
 from laws import SLIP_KERNEL_TYPE
 
+from . import models
 from .common import PAPER, ModelParams, check_params, positive
-
-MODEL_NAMES = ("large-l", "large-w", "otsuki2013")
+from .models import MODEL_NAMES
 
 # Columns of the record array: one row per ``stride`` steps (values at the row's last step
 # unless the name says max/min over the row's steps).
@@ -331,10 +331,9 @@ def build_chain(model: str, p_ext: float, size: float, alpha: float, dx: float,
     Chain
     """
     check_params(params)
-    if model not in MODEL_NAMES:
-        raise ValueError(f"model = {model!r} is not one of {', '.join(MODEL_NAMES)}")
+    models.check_name(model)
     p_ext = float(positive("p_ext", p_ext))
-    size = float(positive("W" if model == "large-w" else "L", size))
+    size = float(positive(models.SIZE_NAME[model], size))
     alpha = float(positive("alpha", alpha))
     dx = float(positive("dx", dx))
     H, rho = params.H, params.rho
@@ -370,7 +369,7 @@ def build_chain(model: str, p_ext: float, size: float, alpha: float, dx: float,
 
 # ----------------------------------------------------------------- runs and events
 @dataclasses.dataclass(frozen=True)
-class Event:
+class SlipEvent1D:
     """One stick-slip cycle, ending with a slip event: bulk (the whole interface slips) or
     arrested (the rapid slip stops before it reaches the far end), as the 3D event analysis
     (:mod:`skfric.events`) classifies them.
@@ -430,7 +429,7 @@ class Run1D:
         Time step used; ``dt_stable`` the stability limit it was derived from.
     records : ndarray (n_records, N_COLS)
         Time series, columns :data:`COLUMNS`.
-    events : list of Event
+    events : list of SlipEvent1D
         Completed stick-slip cycles, in order.
     steps : int
     wall_s : float
@@ -457,7 +456,7 @@ class Run1D:
         return self.records[:, COLUMNS.index(name)]
 
     @property
-    def first(self) -> Event:
+    def first(self) -> SlipEvent1D:
         """The first event (from the state after bulk sliding), bulk or arrested, or
         ``RuntimeError``."""
         if not self.events:
@@ -465,7 +464,7 @@ class Run1D:
         return self.events[0]
 
     @property
-    def first_bulk(self) -> Event | None:
+    def first_bulk(self) -> SlipEvent1D | None:
         """The first bulk event; None when every event so far was arrested."""
         return next((e for e in self.events if e.bulk), None)
 
@@ -492,6 +491,126 @@ def _weakening_dt_limit(law, chain: Chain) -> float:
     if slope <= 0.0 or n_over_m == 0.0:
         return math.inf
     return 0.5 / (slope * n_over_m)
+
+
+@dataclasses.dataclass(frozen=True)
+class _Settings:
+    """The resolved numerical settings of one :func:`simulate` call."""
+
+    dt: float
+    dt_stable: float
+    t_end: float
+    stride: int
+    quiet_time: float
+    v_slip: float
+    v_fast: float
+    v_quasi: float
+    mu_k: float
+
+
+def _settings(chain, params, law, *, safety, dt, n_events, u_end, t_end, record_dt,
+              quiet_time, v_slip, v_quasi) -> _Settings:
+    """Validate :func:`simulate`'s arguments and fill in the defaults its docstring gives."""
+    if not (isinstance(n_events, (int, np.integer)) and n_events >= 1):
+        raise ValueError(f"n_events = {n_events!r} is outside the allowed range: integers >= 1")
+    if not (0.0 < safety <= 1.0):
+        raise ValueError(f"safety = {safety!r} is outside the allowed range (0, 1]")
+    record_dt = float(positive("record_dt", record_dt))
+    dt_stable = chain.stable_dt()
+    dt_limit = min(dt_stable, _weakening_dt_limit(law, chain))
+    if dt is None:
+        dt = safety * dt_limit
+    else:
+        dt = float(positive("dt", dt))
+        if dt > dt_limit:
+            raise ValueError(f"dt = {dt:g} is outside the allowed range (0, {dt_limit:g}] "
+                             "(the explicit stability limit of this chain)")
+    if u_end is not None:
+        positive("u_end", u_end)
+    if t_end is None:
+        t_end = 1e7 if u_end is None else u_end / params.v_rod
+    else:
+        t_end = float(positive("t_end", t_end))
+        if u_end is not None:
+            t_end = min(t_end, u_end / params.v_rod)
+    modulus = params.E2 if chain.model == "large-w" else params.E1
+    if quiet_time is None:
+        quiet_time = 4.0 * chain.length / math.sqrt(modulus / params.rho)
+    if v_slip is None:
+        v_e = float(np.max(np.asarray(getattr(law, "v_e", 0.0), dtype=float)))
+        v_slip = v_e if v_e > 0.0 else params.ve_over_vrod * params.v_rod
+        if v_slip <= 0.0:
+            v_slip = 0.025 * params.v_rod
+    # a slip event is the speed passing the law's own v_c (params' when the law has none)
+    v_fast = (float(np.min(np.asarray(law.v_c, dtype=float))) if hasattr(law, "v_c")
+              else params.v_c)
+    v_quasi = 3.0 * params.v_rod if v_quasi is None else float(positive("v_quasi", v_quasi))
+    return _Settings(
+        dt=dt, dt_stable=dt_stable, t_end=t_end, stride=max(1, int(round(record_dt / dt))),
+        quiet_time=quiet_time, v_slip=v_slip, v_fast=v_fast, v_quasi=v_quasi,
+        mu_k=float(np.min(np.asarray(getattr(law, "mu_k", params.mu_k), dtype=float))))
+
+
+class _EventDetector:
+    """Finds the slip events in the record rows as they arrive, block by block.
+
+    A slip event starts at the first row whose largest speed exceeds ``v_fast`` and ends at
+    the first row after which the speed has stayed ``<= v_fast`` for ``quiet_time``; the
+    cycle it closes runs from the end of the previous event.
+    """
+
+    def __init__(self, v_fast: float, quiet_time: float):
+        self.v_fast = v_fast
+        self.quiet_time = quiet_time
+        self.blocks = []
+        self.events: list[SlipEvent1D] = []
+        self._rows_done = 0
+        self._cycle_start = 0
+        self._onset = None
+        self._last_fast_t = None
+
+    def records(self) -> np.ndarray:
+        """All rows so far, in order."""
+        return np.concatenate(self.blocks) if self.blocks else np.zeros((0, N_COLS))
+
+    def add(self, rec: np.ndarray, complete: bool = True):
+        """Store a block of rows; scan it for event boundaries when ``complete``."""
+        self.blocks.append(rec)
+        if not complete:
+            return
+        for k, row in enumerate(rec):
+            r = self._rows_done + k
+            fast = row[VMAX_MAX] > self.v_fast
+            if self._onset is None:
+                if fast:
+                    self._onset = r
+                    self._last_fast_t = row[T]
+            elif fast:
+                self._last_fast_t = row[T]
+            elif row[T] - self._last_fast_t >= self.quiet_time:
+                self.events.append(self._event(r))
+                self._cycle_start = r + 1
+                self._onset = None
+        self._rows_done += rec.shape[0]
+
+    def _event(self, end: int) -> SlipEvent1D:
+        """The cycle from ``_cycle_start`` to row ``end``, its slip starting at ``_onset``."""
+        allrec = self.records()
+        start, onset = self._cycle_start, self._onset
+        cyc = allrec[start:end + 1]
+        pre = allrec[start:onset + 1]
+        slip_rows = allrec[onset:end + 1]
+        start_t = 0.0 if start == 0 else allrec[start - 1, T]
+        return SlipEvent1D(
+            start_t=float(start_t), onset_t=float(allrec[onset, T]),
+            onset_u=float(allrec[onset, U_ROD]), end_t=float(allrec[end, T]),
+            area_c=float(np.max(pre[:, AREA_QS_MAX])),
+            area_c_slow=float(np.max(pre[:, AREA_SLOW_MAX])),
+            area_at_peak=float(cyc[np.argmax(cyc[:, RATIO_MAX]), AREA_AT_RATIO_MAX]),
+            mu_m=float(np.max(cyc[:, RATIO_MAX])),
+            ratio_after=float(np.min(slip_rows[:, RATIO_MIN])),
+            max_area=float(np.max(slip_rows[:, AREA_MAX])),
+            bulk=bool(np.max(slip_rows[:, AREA_MAX]) >= BULK_AREA))
 
 
 def simulate(chain: Chain, params: ModelParams = PAPER, law=None, *, safety: float = 0.5,
@@ -527,7 +646,7 @@ def simulate(chain: Chain, params: ModelParams = PAPER, law=None, *, safety: flo
         Speed above which a point counts as slipping; None: the law's ``v_e`` if positive,
         else ``0.025 V_rod`` (Methods' definition of the slip area).
     v_quasi : float or None
-        Second speed threshold for :attr:`Event.area_c_slow`; None: ``3 V_rod`` (the
+        Second speed threshold for :attr:`SlipEvent1D.area_c_slow`; None: ``3 V_rod`` (the
         quasi-static precursor moves at most at ``V_rod``, at the rod).
     snapshot_u : sequence of float
         Rod displacements at which to store the fields (to the nearest record).
@@ -544,45 +663,11 @@ def simulate(chain: Chain, params: ModelParams = PAPER, law=None, *, safety: flo
         law = params.law()
     if not isinstance(law, laws.FrictionLaw):
         raise TypeError(f"law must be a laws.FrictionLaw, got {type(law).__name__}")
-    if not (isinstance(n_events, (int, np.integer)) and n_events >= 1):
-        raise ValueError(f"n_events = {n_events!r} is outside the allowed range: integers >= 1")
-    if not (0.0 < safety <= 1.0):
-        raise ValueError(f"safety = {safety!r} is outside the allowed range (0, 1]")
-    record_dt = float(positive("record_dt", record_dt))
-    dt_stable = chain.stable_dt()
-    dt_limit = min(dt_stable, _weakening_dt_limit(law, chain))
-    if dt is None:
-        dt = safety * dt_limit
-    else:
-        dt = float(positive("dt", dt))
-        if dt > dt_limit:
-            raise ValueError(f"dt = {dt:g} is outside the allowed range (0, {dt_limit:g}] "
-                             "(the explicit stability limit of this chain)")
-    if u_end is not None:
-        positive("u_end", u_end)
-    if t_end is None:
-        t_end = 1e7 if u_end is None else u_end / params.v_rod
-    else:
-        t_end = float(positive("t_end", t_end))
-        if u_end is not None:
-            t_end = min(t_end, u_end / params.v_rod)
-    modulus = params.E2 if chain.model == "large-w" else params.E1
-    if quiet_time is None:
-        quiet_time = 4.0 * chain.length / math.sqrt(modulus / params.rho)
-    if v_slip is None:
-        v_e = float(np.max(np.asarray(getattr(law, "v_e", 0.0), dtype=float)))
-        v_slip = v_e if v_e > 0.0 else params.ve_over_vrod * params.v_rod
-        if v_slip <= 0.0:
-            v_slip = 0.025 * params.v_rod
-    # a slip event is the speed passing the law's own v_c (params' when the law has none)
-    v_fast = (float(np.min(np.asarray(law.v_c, dtype=float))) if hasattr(law, "v_c")
-              else params.v_c)
-    v_quasi = 3.0 * params.v_rod if v_quasi is None else float(positive("v_quasi", v_quasi))
-    stride = max(1, int(round(record_dt / dt)))
-    mu_k = float(np.min(np.asarray(getattr(law, "mu_k", params.mu_k), dtype=float)))
-
+    cfg = _settings(chain, params, law, safety=safety, dt=dt, n_events=n_events, u_end=u_end,
+                    t_end=t_end, record_dt=record_dt, quiet_time=quiet_time, v_slip=v_slip,
+                    v_quasi=v_quasi)
     n = chain.n_nodes
-    u = chain.initial_displacement(mu_k)
+    u = chain.initial_displacement(cfg.mu_k)
     v = np.zeros(n)
     if chain.driven:
         v[0] = params.v_rod
@@ -590,89 +675,46 @@ def simulate(chain: Chain, params: ModelParams = PAPER, law=None, *, safety: flo
     mu_out = np.zeros(n)
     lp = law.param_array(n)
     ls = law.initial_state(n)
-    inv_fn = 1.0 / chain.normal_force
-    inv_len = 1.0 / chain.length
     snaps = sorted(float(x) for x in snapshot_u)
-
-    blocks = []
-    events: list[Event] = []
-    t = 0.0
-    steps = 0
-    cycle_start_row = 0
-    onset_row = None
-    last_fast_t = None
-    stopped = "t_end"
-    wall = 0.0
-    snapshots = []
-    rows_done = 0
+    detector = _EventDetector(cfg.v_fast, cfg.quiet_time)
+    t, steps, wall, snapshots = 0.0, 0, 0.0, []
+    n_steps = chunk_records * cfg.stride
     while True:
-        n_rows = chunk_records
-        n_steps = n_rows * stride
-        rec = np.zeros((n_rows, N_COLS))
+        rec = np.zeros((chunk_records, N_COLS))
         t_wall = time.perf_counter()
-        done = advance_1d(n_steps, stride, dt, t, chain.mass, chain.k_el, chain.c_el,
+        done = advance_1d(n_steps, cfg.stride, cfg.dt, t, chain.mass, chain.k_el, chain.c_el,
                           chain.k_gnd, chain.c_gnd, chain.normal, chain.driven, params.v_rod,
-                          0.0, u, v, v_new, law.slip, lp, ls, v_slip, v_fast, v_quasi, inv_fn,
-                          inv_len, chain.ds, rec, mu_out)
+                          0.0, u, v, v_new, law.slip, lp, ls, cfg.v_slip, cfg.v_fast,
+                          cfg.v_quasi, 1.0 / chain.normal_force, 1.0 / chain.length, chain.ds,
+                          rec, mu_out)
         wall += time.perf_counter() - t_wall
         steps += done
-        t += done * dt
+        t += done * cfg.dt
         if done < n_steps:
-            blocks.append(rec[:done // stride])
-            stopped = f"non-finite velocity after {steps} steps (dt = {dt:g} unstable?)"
+            detector.add(rec[:done // cfg.stride], complete=False)
+            stopped = f"non-finite velocity after {steps} steps (dt = {cfg.dt:g} unstable?)"
             break
-        blocks.append(rec)
         while snaps and params.v_rod * t >= snaps[0]:
             snapshots.append({"t": t, "U": params.v_rod * t, "u": u.copy(), "v": v.copy(),
                               "mu": mu_out.copy()})
             snaps.pop(0)
-        # event detection on the new rows (per-row extremes come from every step)
-        for k in range(n_rows):
-            r = rows_done + k
-            row = rec[k]
-            fast = row[VMAX_MAX] > v_fast
-            if onset_row is None:
-                if fast:
-                    onset_row = r
-                    last_fast_t = row[T]
-            elif fast:
-                last_fast_t = row[T]
-            elif row[T] - last_fast_t >= quiet_time:
-                allrec = np.concatenate(blocks)
-                cyc = allrec[cycle_start_row:r + 1]
-                pre = allrec[cycle_start_row:onset_row + 1]
-                slip_rows = allrec[onset_row:r + 1]
-                start_t = 0.0 if cycle_start_row == 0 else allrec[cycle_start_row - 1, T]
-                events.append(Event(
-                    start_t=float(start_t), onset_t=float(allrec[onset_row, T]),
-                    onset_u=float(allrec[onset_row, U_ROD]), end_t=float(row[T]),
-                    area_c=float(np.max(pre[:, AREA_QS_MAX])),
-                    area_c_slow=float(np.max(pre[:, AREA_SLOW_MAX])),
-                    area_at_peak=float(cyc[np.argmax(cyc[:, RATIO_MAX]), AREA_AT_RATIO_MAX]),
-                    mu_m=float(np.max(cyc[:, RATIO_MAX])),
-                    ratio_after=float(np.min(slip_rows[:, RATIO_MIN])),
-                    max_area=float(np.max(slip_rows[:, AREA_MAX])),
-                    bulk=bool(np.max(slip_rows[:, AREA_MAX]) >= BULK_AREA)))
-                cycle_start_row = r + 1
-                onset_row = None
-        rows_done += n_rows
-        if len(events) >= n_events:
-            n_bulk = sum(e.bulk for e in events)
-            stopped = f"{len(events)} slip event(s) ended, {n_bulk} of them bulk"
+        detector.add(rec)
+        if len(detector.events) >= n_events:
+            n_bulk = sum(e.bulk for e in detector.events)
+            stopped = f"{len(detector.events)} slip event(s) ended, {n_bulk} of them bulk"
             break
-        if t >= t_end:
+        if t >= cfg.t_end:
             stopped = "t_end" if u_end is None else "u_end or t_end"
             break
-    records = np.concatenate(blocks) if blocks else np.zeros((0, N_COLS))
-    return Run1D(chain=chain, params=params, law=law, dt=dt, dt_stable=dt_stable,
-                 records=records, events=events, steps=steps, wall_s=wall,
-                 snapshots=snapshots, stopped=stopped)
+    return Run1D(chain=chain, params=params, law=law, dt=cfg.dt, dt_stable=cfg.dt_stable,
+                 records=detector.records(), events=detector.events, steps=steps,
+                 wall_s=wall, snapshots=snapshots, stopped=stopped)
 
 
 def run_model(model: str, p_ext: float, size: float, alpha: float | None = None,
               dx: float = 1.0 / 40.0, params: ModelParams = PAPER, **kwargs) -> Run1D:
     """:func:`build_chain` + :func:`simulate`; ``alpha`` None takes the paper's value."""
     if alpha is None:
-        alpha = 0.05 if model == "otsuki2013" else 0.2
+        alpha = models.default_alpha(model)
     chain = build_chain(model, p_ext, size, alpha, dx, params)
     return simulate(chain, params, **kwargs)

@@ -2,7 +2,7 @@
 
 ``python -m skfric.analysis.validate [--table] [--convergence] [--cycles] [--json PATH]``
 prints Markdown tables (values, relative errors, wall time per run). The slow tests
-(``tests/test_analysis_slow.py``) run the same cases through :func:`run_case`.
+(``tests/test_analysis_slow.py``) run the same cases through :func:`validation_row`.
 """
 
 from __future__ import annotations
@@ -11,10 +11,8 @@ import argparse
 import json
 import time
 
-from . import large_l, large_w, otsuki2013, sim1d
+from . import models, otsuki2013, sim1d
 from .common import PAPER
-
-_MODULES = {"large-l": large_l, "large-w": large_w, "otsuki2013": otsuki2013}
 
 #: The acceptance cases: (model, size, P_ext).
 ACCEPTANCE = ([("large-l", L, p) for L in (2.0, 4.0, 8.0) for p in (0.004, 0.012, 0.02)]
@@ -26,13 +24,13 @@ CONVERGENCE = ([("large-l", 2.0, p) for p in (0.004, 0.012, 0.02)]
                + [("large-w", 4.0, p) for p in (0.004, 0.012, 0.02)])
 
 
-def run_case(model: str, size: float, p_ext: float, dx: float = 1 / 40, *,
+def validation_row(model: str, size: float, p_ext: float, dx: float = 1 / 40, *,
              safety: float = 0.5, alpha: float | None = None, n_events: int = 1,
              params=PAPER) -> dict:
     """One 1D run and its theory, as a JSON-ready row."""
-    mod = _MODULES[model]
+    mod = models.model(model)
     if alpha is None:
-        alpha = otsuki2013.ALPHA if model == "otsuki2013" else 0.2
+        alpha = models.default_alpha(model)
     t0 = time.perf_counter()
     run = sim1d.run_model(model, p_ext, size, alpha, dx=dx, params=params, safety=safety,
                           n_events=n_events)
@@ -65,7 +63,7 @@ def run_case(model: str, size: float, p_ext: float, dx: float = 1 / 40, *,
 
 
 def table(rows: list[dict]) -> str:
-    """Markdown table of :func:`run_case` rows."""
+    """Markdown table of :func:`validation_row` rows."""
     head = ("| model | size | P_ext | dx | dt | A_c/A_0 theory | sim (v<=v_c) | err | "
             "sim (v<=3V_rod) | err | mu_M theory | sim, first event | err | first event | "
             "sim, first bulk | steps | wall s |")
@@ -96,23 +94,23 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     rows = {}
     if args.table:
-        rows["table"] = [run_case(*c) for c in ACCEPTANCE]
+        rows["table"] = [validation_row(*c) for c in ACCEPTANCE]
         print("## dx = H/40\n\n" + table(rows["table"]) + "\n", flush=True)
     if args.convergence:
         rows["convergence"] = []
         for c in CONVERGENCE:
             for dx, safety in ((1 / 20, 0.5), (1 / 40, 0.5), (1 / 40, 0.25), (1 / 80, 0.5)):
-                rows["convergence"].append(run_case(*c, dx=dx, safety=safety))
+                rows["convergence"].append(validation_row(*c, dx=dx, safety=safety))
                 print(table(rows["convergence"][-1:]).splitlines()[-1], flush=True)
     if args.cycles:
-        rows["cycles"] = [run_case("large-l", 4.0, 0.012, n_events=8),
-                          run_case("large-w", 4.0, 0.012, n_events=8)]
+        rows["cycles"] = [validation_row("large-l", 4.0, 0.012, n_events=8),
+                          validation_row("large-w", 4.0, 0.012, n_events=8)]
         for r in rows["cycles"]:
             print(r["model"], "mu_M per cycle", [round(x, 4) for x in r["cycles_mu_m"]],
                   "A_c(3V)", [round(x, 4) for x in r["cycles_area_c_slow"]],
                   "F_T/F_N after", [round(x, 4) for x in r["cycles_ratio_after"]], flush=True)
     if args.otsuki:
-        rows["otsuki"] = [run_case("otsuki2013", L, p) for L in (1.0, 2.0, 4.0)
+        rows["otsuki"] = [validation_row("otsuki2013", L, p) for L in (1.0, 2.0, 4.0)
                           for p in (0.004, 0.012, 0.02)]
         for r in rows["otsuki"]:
             print(f"| {r['size']:g} | {r['p_ext']:g} | {r['area_c_theory']:.4f} | "
