@@ -37,6 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .files import write_atomic
 from .params import SimulationParams
 
 #: Version of the checkpoint layout (1 stored the parameters pickled; 2 as JSON).
@@ -107,13 +108,13 @@ def save(folder, sim, stage: dict) -> Path:
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / f"ckpt-{loop.steps:012d}.npz"
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "wb") as fh:
-        np.savez(fh, **arrays)
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
-    return path
+
+    def write(tmp):
+        with open(tmp, "wb") as fh:
+            np.savez(fh, **arrays)
+            fh.flush()
+            os.fsync(fh.fileno())  # on disk before the rename makes it the newest
+    return write_atomic(path, write)
 
 
 def load(path) -> dict:

@@ -8,6 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import kernels
+from .interface import interface_fields, snapshot_fields
 
 #: Time-series columns, in order.
 SERIES = (
@@ -18,9 +19,6 @@ SERIES = (
 
 #: Column index of each time-series name in a recorded row.
 COLUMN = {name: k for k, name in enumerate(SERIES)}
-
-#: Interface fields stored in snapshots, each of shape (n_bottom,).
-SNAPSHOT_FIELDS = ("p", "sigma_fric", "fric_over_p", "slip_speed", "slip", "vx", "vy")
 
 
 class Recorder:
@@ -44,15 +42,9 @@ class Recorder:
         self.snapshots: list[dict] = []
 
     def interface(self, loop) -> dict:
-        """Interface fields at the current step (see :data:`SNAPSHOT_FIELDS`)."""
-        velocity = loop.v.reshape(-1, 3)[loop.bottom_nodes]
-        p = loop.normal / self.area
-        sigma = np.hypot(loop.traction[:, 0], loop.traction[:, 1]) / self.area
-        with np.errstate(divide="ignore", invalid="ignore"):
-            ratio = np.where(p > 0, sigma / np.where(p > 0, p, 1.0), np.nan)
-        return {"p": p, "sigma_fric": sigma, "fric_over_p": ratio, "slip_speed": loop.speed.copy(),
-                "slip": (loop.speed > self.slip_threshold) & (p > 0),
-                "vx": velocity[:, 0], "vy": velocity[:, 1]}
+        """Interface fields at the current step (see :data:`skfric.interface.SNAPSHOT_FIELDS`)."""
+        return snapshot_fields(interface_fields(loop, self.area, loop.bottom_nodes,
+                                                self.slip_threshold))
 
     def record(self, loop) -> tuple:
         """Append one row of the time series; return it."""

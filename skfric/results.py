@@ -8,11 +8,12 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import os
 from importlib import metadata
 from pathlib import Path
 
 import numpy as np
+
+from .files import write_atomic
 
 
 def versions() -> dict[str, str]:
@@ -24,12 +25,6 @@ def versions() -> dict[str, str]:
         except metadata.PackageNotFoundError:
             out[dist] = "not installed"
     return out
-
-
-def _write_atomic(path: Path, write) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    write(tmp)
-    os.replace(tmp, path)
 
 
 @dataclasses.dataclass
@@ -60,13 +55,13 @@ class Result:
         """Write the result folder (created if needed; files replaced atomically)."""
         folder = Path(folder)
         folder.mkdir(parents=True, exist_ok=True)
-        _write_atomic(folder / "summary.json",
+        write_atomic(folder / "summary.json",
                       lambda p: p.write_text(json.dumps(self.summary, indent=2) + "\n"))
         for name, data in (("timeseries.npz", self.series), ("interface.npz", self.interface)):
             def write(p, data=data):
                 with open(p, "wb") as fh:
                     np.savez_compressed(fh, **data)
-            _write_atomic(folder / name, write)
+            write_atomic(folder / name, write)
         return folder
 
     @classmethod

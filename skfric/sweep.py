@@ -57,7 +57,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from .checkpoint import EXTENDABLE
-from .results import _write_atomic
+from .files import write_atomic
 
 #: Case settings a sweep may vary: keyword arguments of :func:`skfric.presets.preset`, plus
 #: ``preset`` (its name), ``law`` (a :func:`laws.from_spec` string), ``dt``, ``record_du``,
@@ -357,7 +357,7 @@ def write_case_record(folder, case: Case, params) -> None:
               "params": description}
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    _write_atomic(folder / "case.json",
+    write_atomic(folder / "case.json",
                   lambda p: p.write_text(json.dumps(record, indent=2) + "\n"))
 
 
@@ -380,7 +380,7 @@ class ProgressFile:
         info = {"U": loop.rod_displacement, "u_end": sim.params.u_end, "steps": loop.steps,
                 "ratio": loop.friction_force / sim.f_n, "wall_s": now - self._start,
                 "pid": os.getpid(), "time": time.time()}
-        _write_atomic(self.path, lambda p: p.write_text(json.dumps(info)))
+        write_atomic(self.path, lambda p: p.write_text(json.dumps(info)))
 
 
 def run_case(case: Case, root, threads: int = 1, checkpoint_every_s: float = 60.0,
@@ -429,7 +429,7 @@ def run_case(case: Case, root, threads: int = 1, checkpoint_every_s: float = 60.
 def _record_failure(folder: Path, err: BaseException, wall_s: float | None = None) -> None:
     folder.mkdir(parents=True, exist_ok=True)
     failure = {"error": f"{type(err).__name__}: {err}", "wall_s": wall_s}
-    _write_atomic(folder / "failed.json",
+    write_atomic(folder / "failed.json",
                   lambda p: p.write_text(json.dumps(failure, indent=2) + "\n"))
 
 
@@ -486,7 +486,7 @@ def write_table(root, rows: list[dict]) -> Path:
             w.writeheader()
             for row in rows:
                 w.writerow({k: ("" if v is None else v) for k, v in row.items()})
-    _write_atomic(path, write)
+    write_atomic(path, write)
     return path
 
 
@@ -596,7 +596,7 @@ def run_sweep(cases: Sequence[Case], root, *, scheduler: str | None = None,
     root = Path(root).absolute()
     params = prepare(cases, root, recompute=recompute, retry_failed=retry_failed)
     root.mkdir(parents=True, exist_ok=True)
-    _write_atomic(root / "sweep.json", lambda p: p.write_text(json.dumps(
+    write_atomic(root / "sweep.json", lambda p: p.write_text(json.dumps(
         {"cases": [dataclasses.asdict(c) for c in cases]}, indent=2) + "\n"))
     rows = collect(root, cases, params)
     write_table(root, rows)

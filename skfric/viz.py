@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .interface import SNAPSHOT_FIELDS
 from .optional import require
 
 #: Colour maps and ranges of the interface fields: (cmap, vmin, vmax or None for the data's
@@ -108,7 +109,7 @@ def interface_mesh(result, snapshot: int | None = None, U: float | None = None):
     order = np.empty(x.size, dtype=np.int64)
     order[iy * xs.size + ix] = np.arange(x.size)
     mesh = pv.RectilinearGrid(_cell_edges(xs) / H, _cell_edges(ys) / H, np.zeros(1))
-    for name in ("p", "sigma_fric", "fric_over_p", "slip_speed", "slip", "vx", "vy"):
+    for name in SNAPSHOT_FIELDS:
         if name in snap:
             mesh.cell_data[name] = np.asarray(snap[name][k], dtype=float)[order]
     mesh.field_data["U"] = [float(snap["U"][k])]

@@ -34,10 +34,14 @@ from xml.sax.saxutils import quoteattr
 
 import meshio
 import numpy as np
+from skfem import Basis, ElementTetP1, ElementVector
+
+from . import interface
+from .files import write_atomic
+from .interface import SCALAR_FIELDS
 
 #: Point-data fields of the interface frames.
-INTERFACE_FIELDS = ("p", "sigma_fric", "fric_over_p", "slip_speed", "slip", "traction",
-                    "velocity", "displacement")
+INTERFACE_FIELDS = SCALAR_FIELDS + ("traction", "velocity", "displacement")
 
 #: Point- and cell-data fields of the block frames.
 BLOCK_FIELDS = ("displacement", "velocity", "strain", "stress", "von_mises")
@@ -62,19 +66,15 @@ def bottom_triangles(block) -> np.ndarray:
     return tri
 
 
-def _gradient_operators(block) -> np.ndarray:
-    """Per tetrahedron, ``inv(D)`` with ``D`` the edge matrix (rows ``x_k - x_0``).
+def gradient_basis(block) -> Basis:
+    """The P1 vector basis of the block with one quadrature point per tetrahedron.
 
-    A P1 field with nodal values ``f`` (4, 3) has the constant gradient ``G = inv(D) @ df``
-    with ``df`` the rows ``f_k - f_0``, ``G[j, i] = d f_i / d x_j``.
+    A P1 field's gradient is constant on each tetrahedron, so one point gives it exactly.
     """
-    p = block.mesh.p.T
-    t = block.mesh.t.T
-    edges = p[t[:, 1:]] - p[t[:, :1]]  # (nelem, 3, 3)
-    return np.linalg.inv(edges)
+    return Basis(block.mesh, ElementVector(ElementTetP1()), intorder=1)
 
 
-def cell_strain(block, dofval: np.ndarray, inv_edges: np.ndarray | None = None) -> np.ndarray:
+def cell_strain(block, dofval: np.ndarray, basis: Basis | None = None) -> np.ndarray:
     """Symmetric gradient of a P1 vector field, one tensor per tetrahedron.
 
     Parameters
@@ -83,8 +83,8 @@ def cell_strain(block, dofval: np.ndarray, inv_edges: np.ndarray | None = None) 
     dofval : ndarray, shape (ndof,)
         Interleaved nodal vector (x, y, z per node): a displacement gives the strain
         (dimensionless), a velocity the strain rate (1 / time).
-    inv_edges : ndarray, shape (nelem, 3, 3), optional
-        Precomputed :func:`_gradient_operators` (saves time over many frames).
+    basis : skfem.Basis, optional
+        :func:`gradient_basis` of ``block``, built once for many frames.
 
     Returns
     -------
@@ -92,11 +92,9 @@ def cell_strain(block, dofval: np.ndarray, inv_edges: np.ndarray | None = None) 
     """
     if dofval.shape != (block.n_dofs,):
         raise ValueError(f"dofval has shape {dofval.shape}, expected ({block.n_dofs},)")
-    inv_edges = _gradient_operators(block) if inv_edges is None else inv_edges
-    nodevec = dofval.reshape(-1, 3)
-    t = block.mesh.t.T
-    df = nodevec[t[:, 1:]] - nodevec[t[:, :1]]  # (nelem, 3 edges, 3 components)
-    grad = np.einsum("ejk,eki->eji", inv_edges, df)  # grad[e, j, i] = d f_i / d x_j
+    basis = gradient_basis(block) if basis is None else basis
+    # grad[i, j, e, 0] = d f_i / d x_j in tetrahedron e
+    grad = basis.interpolate(dofval).grad[:, :, :, 0].transpose(2, 0, 1)
     return 0.5 * (grad + grad.transpose(0, 2, 1))
 
 
@@ -108,14 +106,10 @@ def cell_stress(strain: np.ndarray, strain_rate: np.ndarray, material) -> np.nda
     Parameters
     ----------
     strain, strain_rate : ndarray, shape (nelem, 3, 3)
-    material : skfric.params.Material or dict
-        With ``E``, ``nu``, ``eta1``, ``eta2``.
+    material : skfric.params.Material
     """
-    get = (lambda k: material[k]) if isinstance(material, dict) else (
-        lambda k: getattr(material, k))
-    E, nu, eta1, eta2 = get("E"), get("nu"), get("eta1"), get("eta2")
-    lam = nu * E / ((1 + nu) * (1 - 2 * nu))
-    mu = E / (2 * (1 + nu))
+    lam, mu = material.lame
+    eta1, eta2 = material.eta1, material.eta2
     eye = np.eye(3)
     tr = np.trace(strain, axis1=1, axis2=2)[:, None, None]
     trd = np.trace(strain_rate, axis1=1, axis2=2)[:, None, None]
@@ -131,6 +125,9 @@ def von_mises(stress: np.ndarray) -> np.ndarray:
 def interface_fields(block, loop, slip_threshold: float) -> dict[str, np.ndarray]:
     """The interface point data of one frame (see the module docstring).
 
+    The fields of :func:`skfric.interface.interface_fields`, written as VTK holds them:
+    ``traction`` as the 3-vector ``(t_x, t_y, 0)`` and ``slip`` as 0 or 1.
+
     Parameters
     ----------
     block : skfric.mesh.BlockMesh
@@ -140,21 +137,13 @@ def interface_fields(block, loop, slip_threshold: float) -> dict[str, np.ndarray
     slip_threshold : float
         A node in contact slips when its speed exceeds this (``v_e``, speed units).
     """
-    area = block.bottom_area
-    nb = block.bottom_nodes.size
-    p = np.asarray(loop.normal, dtype=float) / area
-    traction = np.asarray(loop.traction, dtype=float) / area[:, None]
-    sigma = np.hypot(traction[:, 0], traction[:, 1])
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ratio = np.where(p > 0, sigma / np.where(p > 0, p, 1.0), np.nan)
-    speed = np.asarray(loop.speed, dtype=float)
-    vel = np.asarray(loop.v, dtype=float).reshape(-1, 3)[block.bottom_nodes]
-    disp = np.asarray(loop.u, dtype=float).reshape(-1, 3)[block.bottom_nodes]
-    t3 = np.zeros((nb, 3))
-    t3[:, :2] = traction
-    return {"p": p, "sigma_fric": sigma, "fric_over_p": ratio, "slip_speed": speed,
-            "slip": ((speed > slip_threshold) & (p > 0)).astype(np.uint8),
-            "traction": t3, "velocity": vel, "displacement": disp}
+    fields = interface.interface_fields(loop, block.bottom_area, block.bottom_nodes,
+                                        slip_threshold)
+    t3 = np.zeros((block.bottom_nodes.size, 3))
+    t3[:, :2] = fields["traction"]
+    fields["traction"] = t3
+    fields["slip"] = fields["slip"].astype(np.uint8)
+    return fields
 
 
 class _Frames:
@@ -165,13 +154,13 @@ class _Frames:
         self.material = material
         self.points = block.mesh.p.T.copy()
         self.tets = block.mesh.t.T.copy()
-        self.inv_edges = _gradient_operators(block)
+        self.basis = gradient_basis(block)
         self.bottom_points = self.points[block.bottom_nodes]
         self.triangles = bottom_triangles(block)
 
     def block_mesh(self, u, v) -> meshio.Mesh:
-        eps = cell_strain(self.block, u, self.inv_edges)
-        rate = cell_strain(self.block, v, self.inv_edges)
+        eps = cell_strain(self.block, u, self.basis)
+        rate = cell_strain(self.block, v, self.basis)
         sigma = cell_stress(eps, rate, self.material)
         return meshio.Mesh(
             self.points, [("tetra", self.tets)],
@@ -202,10 +191,7 @@ def write_pvd(path, entries) -> Path:
         lines.append(f'    <DataSet timestep="{float(time)!r}" group="" part="0" '
                      f"file={quoteattr(str(name))}/>")
     lines += ["  </Collection>", "</VTKFile>", ""]
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text("\n".join(lines))
-    tmp.replace(path)
-    return path
+    return write_atomic(path, lambda tmp: tmp.write_text("\n".join(lines)))
 
 
 class VTKWriter:
@@ -311,10 +297,8 @@ class VTKWriter:
             write_pvd(self.folder / f"{series}.pvd", self._entries[series])
         self._index.append(f"{k},{float(loop.t)!r},{float(loop.rod_displacement)!r},"
                            f"{names.get('block', '')},{names.get('interface', '')}")
-        index = self.folder / "frames.csv"
-        tmp = index.with_name(index.name + ".tmp")  # a killed run leaves the old or new index
-        tmp.write_text("frame,t,U,block,interface\n" + "\n".join(self._index) + "\n")
-        tmp.replace(index)
+        text = "frame,t,U,block,interface\n" + "\n".join(self._index) + "\n"
+        write_atomic(self.folder / "frames.csv", lambda tmp: tmp.write_text(text))
         self.frames += 1
         self._t_written = float(loop.t)
 
@@ -386,15 +370,14 @@ def read_interface_series(folder) -> dict[str, np.ndarray]:
     """
     index = read_index(folder)
     keep = [i for i, name in enumerate(index["interface"]) if name]
-    out: dict[str, list] = {k: [] for k in ("p", "sigma_fric", "fric_over_p", "slip_speed",
-                                            "slip", "vx", "vy")}
+    out: dict[str, list] = {k: [] for k in interface.SNAPSHOT_FIELDS}
     points = None
     for i in keep:
         m = meshio.read(Path(folder) / index["interface"][i])
         points = m.points
-        for k in ("p", "sigma_fric", "fric_over_p", "slip_speed"):
+        for k in SCALAR_FIELDS:
             out[k].append(m.point_data[k])
-        out["slip"].append(m.point_data["slip"].astype(bool))
+        out["slip"][-1] = out["slip"][-1].astype(bool)  # written as 0 or 1
         out["vx"].append(m.point_data["velocity"][:, 0])
         out["vy"].append(m.point_data["velocity"][:, 1])
     if points is None:
@@ -406,5 +389,5 @@ def read_interface_series(folder) -> dict[str, np.ndarray]:
 
 
 __all__ = ["VTKWriter", "write_frames", "write_pvd", "read_index", "read_interface_series",
-           "bottom_triangles", "cell_strain", "cell_stress", "von_mises", "interface_fields",
+           "bottom_triangles", "gradient_basis", "cell_strain", "cell_stress", "von_mises", "interface_fields",
            "INTERFACE_FIELDS", "BLOCK_FIELDS"]
