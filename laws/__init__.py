@@ -7,7 +7,7 @@ from a command-line spec such as ``"coulomb:mu_s=0.38,mu_k=0.1"``.
 
 from .amontons import Coulomb, ConstantFriction, VelocityWeakening, otsuki2013
 from .base import (SLIP_KERNEL_TYPE, SLIP_SIGNATURE, FrictionLaw, check_array, check_range,
-                   slip_kernel)
+                   range_text, slip_kernel)
 from .rate_state import EVOLUTION_LAWS, RateState
 from .registry import ENTRY_POINT_GROUP, from_dict, register, registered
 from .spec import from_spec, spec_help, spec_keys, spec_names, to_spec
@@ -18,5 +18,5 @@ del _law
 
 __all__ = ["FrictionLaw", "VelocityWeakening", "Coulomb", "ConstantFriction", "RateState",
            "EVOLUTION_LAWS", "otsuki2013", "slip_kernel", "check_array", "check_range",
-           "SLIP_SIGNATURE", "SLIP_KERNEL_TYPE", "register", "registered", "from_dict",
+           "range_text", "SLIP_SIGNATURE", "SLIP_KERNEL_TYPE", "register", "registered", "from_dict",
            "ENTRY_POINT_GROUP", "from_spec", "to_spec", "spec_help", "spec_keys", "spec_names"]

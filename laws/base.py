@@ -55,9 +55,23 @@ def slip_kernel(func):
     return numba.njit(SLIP_SIGNATURE, cache=True)(func)
 
 
+def range_text(low: float | None = None, high: float | None = None, low_open: bool = False,
+               high_open: bool = False) -> str:
+    """The interval ``[low, high]`` as error messages write it, e.g. ``(0, inf)``."""
+    lo = "-inf" if low is None else f"{low:g}"
+    hi = "inf" if high is None else f"{high:g}"
+    return ("(" if low_open or low is None else "[") + f"{lo}, {hi}" + (
+        ")" if high_open or high is None else "]")
+
+
 def check_range(name: str, value, *, low: float | None = None, high: float | None = None,
                 low_open: bool = False, high_open: bool = False) -> np.ndarray:
-    """``value`` (any shape) as a float array, or ``ValueError`` naming it and its range."""
+    """``value`` (any shape) as a float array, or ``ValueError`` naming it and its range.
+
+    Every entry must be finite and within ``[low, high]`` (an end left out is unbounded, an
+    open end excluded). The message reads ``NAME = VALUE is outside the allowed range
+    RANGE`` with the first offending entry as ``VALUE``.
+    """
     arr = np.asarray(value, dtype=float)
     bad = ~np.isfinite(arr)
     if low is not None:
@@ -65,12 +79,9 @@ def check_range(name: str, value, *, low: float | None = None, high: float | Non
     if high is not None:
         bad |= (arr >= high) if high_open else (arr > high)
     if np.any(bad):
-        lo = "-inf" if low is None else f"{low:g}"
-        hi = "inf" if high is None else f"{high:g}"
-        rng = ("(" if low_open or low is None else "[") + f"{lo}, {hi}" + (
-            ")" if high_open or high is None else "]")
         shown = float(np.ravel(arr[bad] if arr.ndim else arr)[0])
-        raise ValueError(f"{name} = {shown:g} is outside the allowed range {rng}")
+        raise ValueError(f"{name} = {shown!r} is outside the allowed range "
+                         f"{range_text(low, high, low_open, high_open)}")
     return arr
 
 

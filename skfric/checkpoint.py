@@ -38,7 +38,7 @@ from pathlib import Path
 import numpy as np
 
 from .files import write_atomic
-from .params import SimulationParams
+from .params import SimulationParams, count, real
 
 #: Version of the checkpoint layout (1 stored the parameters pickled; 2 as JSON).
 FORMAT = 2
@@ -253,13 +253,10 @@ class Checkpointer:
 
     def __init__(self, folder, every_steps: int | None = None, every_s: float | None = None,
                  keep: int = 2):
-        if every_steps is not None and not (isinstance(every_steps, int) and every_steps >= 1):
-            raise ValueError(f"every_steps = {every_steps!r} is outside the allowed range: "
-                             "integers >= 1 or None")
-        if every_s is not None and not every_s > 0:
-            raise ValueError(f"every_s = {every_s!r} is outside the allowed range (0, inf)")
-        if not (isinstance(keep, int) and keep >= 2):
-            raise ValueError(f"keep = {keep!r} is outside the allowed range: integers >= 2")
+        every_steps = count("every_steps", every_steps, 1, none=True)
+        if every_s is not None:
+            every_s = real("every_s", every_s, low=0.0, low_open=True)
+        keep = count("keep", keep, 2)
         if every_steps is None and every_s is None:
             every_s = 60.0
         self.folder = Path(folder)

@@ -28,10 +28,10 @@ All quantities are dimensionless ratios (``F_T/F_N``, ``A/A_0`` with ``A_0 = L W
 from __future__ import annotations
 
 import dataclasses
-import math
 
 import numpy as np
 
+from .params import real
 from .record import peaks_before_drops
 
 #: Default smallest fall of F_T/F_N that counts as an event (as in ``Simulation.run``).
@@ -231,9 +231,7 @@ def analyse_series(series: dict, area0: float, v_quasi: float, drop: float = DEF
     n = _check_series(series)
     for name, value in (("area0", area0), ("v_quasi", v_quasi), ("drop", drop),
                         ("stationary_tol", stationary_tol)):
-        if not (isinstance(value, (int, float, np.floating)) and math.isfinite(value)
-                and value > 0):
-            raise ValueError(f"{name} = {value!r} is outside the allowed range (0, inf)")
+        real(name, value, low=0.0, low_open=True)
     U = np.asarray(series["U"], dtype=float)
     t = np.asarray(series["t"], dtype=float)
     # a blown-up run keeps its non-finite last records: they make no event (the hysteresis

@@ -13,7 +13,6 @@ rebuilds equal parameters from it.
 from __future__ import annotations
 
 import dataclasses
-import math
 import numbers
 
 import numpy as np
@@ -38,25 +37,36 @@ def _is_real(value) -> bool:
     return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
 
 
+def real(name: str, value, **limits) -> float:
+    """``value`` as a Python float, or ``ValueError`` unless it is a real number within
+    ``limits`` (``low``, ``high``, ``low_open``, ``high_open`` of :func:`laws.check_range`,
+    whose message it gives: ``NAME = VALUE is outside the allowed range RANGE``)."""
+    if not _is_real(value):
+        raise ValueError(f"{name} = {value!r} is outside the allowed range "
+                         f"{laws.range_text(**limits)}")
+    return float(laws.check_range(name, value, **limits))
+
+
+def count(name: str, value, minimum: int, *, none: bool = False) -> int | None:
+    """``value`` as an int, or ``ValueError`` unless it is an integer ``>= minimum`` (or None,
+    when ``none``)."""
+    if value is None and none:
+        return None
+    if not (isinstance(value, numbers.Integral) and not isinstance(value, (bool, np.bool_))
+            and value >= minimum):
+        raise ValueError(f"{name} = {value!r} is outside the allowed range: integers "
+                         f">= {minimum}" + (" or None" if none else ""))
+    return int(value)
+
+
 def _positive(name: str, value) -> float:
     """``value`` as a Python float, or ``ValueError`` unless it is a finite number ``> 0``."""
-    if not (_is_real(value) and math.isfinite(value) and value > 0):
-        raise ValueError(f"{name} = {value!r} is outside the allowed range (0, inf)")
-    return float(value)
+    return real(name, value, low=0.0, low_open=True)
 
 
 def _nonnegative(name: str, value) -> float:
     """``value`` as a Python float, or ``ValueError`` unless it is a finite number ``>= 0``."""
-    if not (_is_real(value) and math.isfinite(value) and value >= 0):
-        raise ValueError(f"{name} = {value!r} is outside the allowed range [0, inf)")
-    return float(value)
-
-
-def _finite(name: str, value) -> float:
-    """``value`` as a Python float, or ``ValueError`` unless it is a finite number."""
-    if not (_is_real(value) and math.isfinite(value)):
-        raise ValueError(f"{name} = {value!r} is outside the allowed range (-inf, inf)")
-    return float(value)
+    return real(name, value, low=0.0)
 
 
 def _store(obj, **values) -> None:
@@ -138,21 +148,14 @@ class Material:
     def __post_init__(self):
         _store(self, E=_positive("E", self.E), rho=_positive("rho", self.rho),
                eta1=_nonnegative("eta1", self.eta1), eta2=_nonnegative("eta2", self.eta2))
-        if not (_is_real(self.nu) and -1.0 < self.nu < 0.5):
-            raise ValueError(f"nu = {self.nu!r} is outside the allowed range (-1, 0.5)")
-        _store(self, nu=float(self.nu))
+        _store(self, nu=real("nu", self.nu, low=-1.0, high=0.5, low_open=True,
+                                 high_open=True))
 
     @property
     def lame(self) -> tuple[float, float]:
         """Lame constants ``(lambda, mu)``."""
         lam = self.nu * self.E / ((1 + self.nu) * (1 - 2 * self.nu))
         return lam, self.E / (2 * (1 + self.nu))
-
-    @property
-    def wave_speed(self) -> float:
-        """P-wave speed ``sqrt((lambda + 2 mu) / rho)``."""
-        lam, mu = self.lame
-        return math.sqrt((lam + 2 * mu) / self.rho)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -183,7 +186,7 @@ class Loading:
             _store(self, rod_side=_positive("rod_side", self.rod_side))
         for name in ("rod_x", "rod_z"):  # their range depends on the block: see rod()
             if getattr(self, name) is not None:
-                _store(self, **{name: _finite(name, getattr(self, name))})
+                _store(self, **{name: real(name, getattr(self, name))})
 
     def rod(self, geometry: Geometry) -> tuple[float, float, float]:
         """``(side, x_centre, z_centre)`` of the rod, validated against the block."""
@@ -250,9 +253,7 @@ class Numerics:
     def __post_init__(self):
         if self.dt is not None:
             _store(self, dt=_positive("dt", self.dt))
-        if not (_is_real(self.safety) and 0 < self.safety <= 1):
-            raise ValueError(f"safety = {self.safety!r} is outside the allowed range (0, 1]")
-        _store(self, safety=float(self.safety))
+        _store(self, safety=real("safety", self.safety, low=0.0, high=1.0, low_open=True))
         if self.record_du is not None:
             _store(self, record_du=_positive("record_du", self.record_du))
         _store(self, relax_v_tol=_positive("relax_v_tol", self.relax_v_tol),
@@ -313,13 +314,8 @@ class SimulationParams:
     stop_after_events: int | None = None
 
     def __post_init__(self):
-        n = self.stop_after_events
-        if n is not None:
-            if not (isinstance(n, numbers.Integral) and not isinstance(n, (bool, np.bool_))
-                    and n >= 1):
-                raise ValueError(f"stop_after_events = {n!r} is outside the allowed range: "
-                                 "integers >= 1 or None")
-            _store(self, stop_after_events=int(n))
+        _store(self, stop_after_events=count("stop_after_events", self.stop_after_events, 1,
+                                             none=True))
         if not isinstance(self.law, FrictionLaw):
             raise ValueError(f"law = {self.law!r} must be a laws.FrictionLaw instance")
         _store(self, u_end=_positive("u_end", self.u_end),

@@ -9,6 +9,7 @@ import numpy as np
 
 from . import kernels
 from .interface import interface_fields, snapshot_fields
+from .params import real
 
 #: Time-series columns, in order.
 SERIES = (
@@ -106,9 +107,7 @@ class DropTracker:
     """
 
     def __init__(self, drop: float):
-        if not drop > 0:
-            raise ValueError(f"drop = {drop!r} is outside the allowed range (0, inf)")
-        self.drop = float(drop)
+        self.drop = real("drop", drop, low=0.0, low_open=True)
         self.peaks: list[int] = []
         self.finished = 0
         self._rising = True

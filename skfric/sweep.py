@@ -58,6 +58,7 @@ from pathlib import Path
 
 from .checkpoint import EXTENDABLE
 from .files import write_atomic
+from .params import count
 
 #: Case settings a sweep may vary: keyword arguments of :func:`skfric.presets.preset`, plus
 #: ``preset`` (its name), ``law`` (a :func:`laws.from_spec` string), ``dt``, ``record_du``,
@@ -581,10 +582,8 @@ def run_sweep(cases: Sequence[Case], root, *, scheduler: str | None = None,
         Before any work, when case folders hold runs of other settings (see
         :func:`case_state`) and ``recompute`` is false.
     """
-    if not (isinstance(retries, int) and retries >= 0):
-        raise ValueError(f"retries = {retries!r} is outside the allowed range: integers >= 0")
-    if workers is not None and not (isinstance(workers, int) and workers >= 1):
-        raise ValueError(f"workers = {workers!r} is outside the allowed range: integers >= 1")
+    retries = count("retries", retries, 0)
+    workers = count("workers", workers, 1, none=True)
     from .checkpoint import Checkpointer
     from .optional import require
     # before any work: a sweep without the [sweep] extra stops with the install command

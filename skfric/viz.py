@@ -27,6 +27,7 @@ import numpy as np
 
 from .interface import SNAPSHOT_FIELDS
 from .optional import require
+from .params import count
 
 #: Colour maps and ranges of the interface fields: (cmap, vmin, vmax or None for the data's
 #: max, or a law key to read the limit from, title).
@@ -296,10 +297,8 @@ def animate_interface(result, path, fields=("slip", "fric_over_p", "p"), every: 
     suffix = path.suffix.lower()
     if suffix not in (".gif", ".mp4"):
         raise ValueError(f"path = {str(path)!r}: the suffix must be .gif or .mp4")
-    if not (isinstance(every, (int, np.integer)) and every >= 1):
-        raise ValueError(f"every = {every!r} is outside the allowed range: integers >= 1")
-    if not (isinstance(fps, (int, np.integer)) and fps >= 1):
-        raise ValueError(f"fps = {fps!r} is outside the allowed range: integers >= 1")
+    count("every", every, 1)
+    count("fps", fps, 1)
     snap = result.interface
     n = np.size(snap.get("U", []))
     if n == 0:

@@ -38,6 +38,7 @@ from skfem import Basis, ElementTetP1, ElementVector
 
 from . import interface
 from .files import write_atomic
+from .params import count, real
 from .interface import SCALAR_FIELDS
 
 #: Point-data fields of the interface frames.
@@ -229,12 +230,8 @@ class VTKWriter:
 
     def __init__(self, folder, every: int = 1, block: bool = True, interface: bool = True,
                  block_every: int | None = None):
-        if not (isinstance(every, (int, np.integer)) and every >= 1):
-            raise ValueError(f"every = {every!r} is outside the allowed range: integers >= 1")
-        if block_every is not None and not (isinstance(block_every, (int, np.integer))
-                                            and block_every >= 1):
-            raise ValueError(f"block_every = {block_every!r} is outside the allowed range: "
-                             "integers >= 1 or None")
+        every = count("every", every, 1)
+        block_every = count("block_every", block_every, 1, none=True)
         if not (block or interface):
             raise ValueError("block = interface = False: nothing to write")
         self.folder = Path(folder)
@@ -336,9 +333,7 @@ def write_frames(folder, block, material, frames, slip_threshold: float,
     Path
         ``folder``.
     """
-    if not (math.isfinite(slip_threshold) and slip_threshold >= 0):
-        raise ValueError(f"slip_threshold = {slip_threshold!r} is outside the allowed range "
-                         "[0, inf)")
+    real("slip_threshold", slip_threshold, low=0.0)
     writer = VTKWriter(folder, block=block_frames)
     writer.folder.mkdir(parents=True, exist_ok=True)
     writer._geometry = _Frames(block, material)

@@ -55,7 +55,7 @@ from laws import SLIP_KERNEL_TYPE
 
 from . import models
 from .common import PAPER, ModelParams, check_params, positive
-from .models import MODEL_NAMES
+from .models import MODEL_NAMES  # noqa: F401  (sim1d.MODEL_NAMES, as before)
 
 # Columns of the record array: one row per ``stride`` steps (values at the row's last step
 # unless the name says max/min over the row's steps).
