@@ -44,9 +44,6 @@ from .interface import SCALAR_FIELDS
 #: Point-data fields of the interface frames.
 INTERFACE_FIELDS = SCALAR_FIELDS + ("traction", "velocity", "displacement")
 
-#: Point- and cell-data fields of the block frames.
-BLOCK_FIELDS = ("displacement", "velocity", "strain", "stress", "von_mises")
-
 
 def bottom_triangles(block) -> np.ndarray:
     """Triangles of the bottom face in the numbering of ``block.bottom_nodes``.
@@ -385,4 +382,4 @@ def read_interface_series(folder) -> dict[str, np.ndarray]:
 
 __all__ = ["VTKWriter", "write_frames", "write_pvd", "read_index", "read_interface_series",
            "bottom_triangles", "gradient_basis", "cell_strain", "cell_stress", "von_mises", "interface_fields",
-           "INTERFACE_FIELDS", "BLOCK_FIELDS"]
+           "INTERFACE_FIELDS"]

@@ -90,8 +90,8 @@ def test_from_dict_errors_name_the_entry(edit, message):
 # ------------------------------------------------------------------------ numpy numbers
 
 def test_numpy_scalars_are_accepted_and_stored_as_python_numbers():
-    """preset(W=np.int64(2)) was refused as 'outside the allowed range' (isinstance int,
-    float), and numpy values would have made to_dict() unserialisable."""
+    """numpy ints and floats are numbers like Python's, and are stored as Python numbers so
+    that to_dict() stays plain JSON."""
     p = preset(L=np.float64(1.0), W=np.int64(2), H=np.int32(1), dx=np.float64(0.1),
                p_ext=np.float64(0.006), v_rod=np.float64(2e-5), u_end=np.float64(0.01),
                snapshot_u=np.array([1e-3, 2e-3]), stop_after_events=np.int64(3),
@@ -149,7 +149,7 @@ def test_non_numbers_are_still_refused(make, name):
 # ------------------------------------------------------------------------ law specs
 
 def test_preset_takes_a_law_spec_with_the_runs_rod_speed():
-    """preset(law="coulomb") was refused: only FrictionLaw instances or None worked."""
+    """preset(law=...) takes a law spec as well as a FrictionLaw instance or None."""
     assert preset(law="coulomb:mu_s=0.4").law == laws.Coulomb(mu_s=0.4)
     p = preset(law="velocity-weakening", v_rod=1e-5)
     assert p.law == laws.VelocityWeakening(v_e=0.025 * 1e-5)  # v_e from this run's v_rod

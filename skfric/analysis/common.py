@@ -250,13 +250,6 @@ def quadratic_roots(a2, a1, a0):
     return np.where(swap, r2, r1), np.where(swap, r1, r2)
 
 
-def isclose_rel(a, b) -> float:
-    """Largest relative difference ``|a - b| / |b|`` (for the algebra checks)."""
-    a = np.asarray(a, dtype=float)
-    b = np.asarray(b, dtype=float)
-    return float(np.max(np.abs(a - b) / np.abs(b)))
-
-
 __all__ = ["E1", "E2", "eta_t", "ModelParams", "PAPER", "CORRECTED", "VE_OVER_VROD",
            "in_range", "positive", "nonnegative", "check_params", "clip_area", "quadratic_roots",
            "solve_decreasing", "out"]
