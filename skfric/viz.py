@@ -25,7 +25,9 @@ from pathlib import Path
 
 import numpy as np
 
+from .interface import SNAPSHOT_FIELDS
 from .optional import require
+from .params import count
 
 #: Colour maps and ranges of the interface fields: (cmap, vmin, vmax or None for the data's
 #: max, or a law key to read the limit from, title).
@@ -108,7 +110,7 @@ def interface_mesh(result, snapshot: int | None = None, U: float | None = None):
     order = np.empty(x.size, dtype=np.int64)
     order[iy * xs.size + ix] = np.arange(x.size)
     mesh = pv.RectilinearGrid(_cell_edges(xs) / H, _cell_edges(ys) / H, np.zeros(1))
-    for name in ("p", "sigma_fric", "fric_over_p", "slip_speed", "slip", "vx", "vy"):
+    for name in SNAPSHOT_FIELDS:
         if name in snap:
             mesh.cell_data[name] = np.asarray(snap[name][k], dtype=float)[order]
     mesh.field_data["U"] = [float(snap["U"][k])]
@@ -295,10 +297,8 @@ def animate_interface(result, path, fields=("slip", "fric_over_p", "p"), every: 
     suffix = path.suffix.lower()
     if suffix not in (".gif", ".mp4"):
         raise ValueError(f"path = {str(path)!r}: the suffix must be .gif or .mp4")
-    if not (isinstance(every, (int, np.integer)) and every >= 1):
-        raise ValueError(f"every = {every!r} is outside the allowed range: integers >= 1")
-    if not (isinstance(fps, (int, np.integer)) and fps >= 1):
-        raise ValueError(f"fps = {fps!r} is outside the allowed range: integers >= 1")
+    count("every", every, 1)
+    count("fps", fps, 1)
     snap = result.interface
     n = np.size(snap.get("U", []))
     if n == 0:
