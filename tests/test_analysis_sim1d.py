@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 import laws
-from skfric.analysis import PAPER, large_l, large_w, otsuki2013, plots, sim1d, theory_cli
+from skfric.analysis import PAPER, large_l, large_w, otsuki2013, plots, sim1d
+from skfric.cli import theory as theory_cli
 
 
 def _advance(chain, law, dt, u, v, n_steps, v_rod=0.0, stride=None):

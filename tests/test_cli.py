@@ -89,10 +89,10 @@ def test_run_vtk_every_writes_a_frame_every_n_records(tmp_path):
 def _parsed_params(argv):
     """The parameters ``skfric run ARGV`` would run with (parsed, not run)."""
     import argparse
-    from skfric import cli
+    from skfric.cli import run, settings
     parser = argparse.ArgumentParser()
-    cli._add_run_parser(parser.add_subparsers(dest="command"))
-    return cli._params_from_args(cli._given(parser.parse_args(["run", *argv])))
+    run.add_parser(parser.add_subparsers(dest="command"))
+    return run.params_from_settings(settings.given(parser.parse_args(["run", *argv])))
 
 
 @pytest.mark.parametrize("argv, path, value", [
@@ -232,37 +232,31 @@ def test_default_folder_names_the_law_and_integrator_and_is_never_overwritten(
     # only the new run's final checkpoint: none of the old run's is left for a --resume
     steps = json.loads((first / "summary.json").read_text())["steps"]
     assert [p.name for p in (first / "checkpoints").iterdir()] == [f"ckpt-{steps:012d}.npz"]
-    from skfric.cli import _default_out, _params_from_args
+    from skfric.cli.run import params_from_settings
+    from skfric.cli.run_folder import default_out
     given = {"integrator": "implicit", "dt_factor": 50.0}
-    assert "implicit50" in _default_out(_params_from_args(given), given).name
+    assert "implicit50" in default_out(params_from_settings(given), given).name
 
 
 # ------------------------------------------------------------------ conventions
 def test_list_flags_take_spaces_and_commas_alike(capsys):
     """Catches list flags that parse only one of the two forms (``--p-ext 0.004,0.012`` was
     a usage error for ``skfric theory``)."""
-    from skfric.analysis import theory_cli
+    from skfric.cli import theory
     outputs = []
     for argv in (["0.004", "0.012"], ["0.004,0.012"], ["0.004,", "0.012"]):
         assert main(["theory", "--p-ext", *argv, "--json"]) == 0
         outputs.append([r["p_ext"] for r in json.loads(capsys.readouterr().out)])
     assert outputs == [[0.004, 0.012]] * 3
-    assert theory_cli  # the subcommand's module
+    assert theory  # the subcommand's module
     code, err = _exit_code(["theory", "--p-ext", "0.004,x"], capsys)
     assert code == 2 and "--p-ext" in err
 
 
 def _subcommands():
-    import argparse
-    from skfric import cli
-    parser = argparse.ArgumentParser()
-    sub = parser.add_subparsers()
-    for add in (cli._add_run_parser, cli._add_bench_parser):
-        add(sub)
-    from skfric import figures_cli, sweep_cli
-    from skfric.analysis import theory_cli
-    for module in (theory_cli, figures_cli, sweep_cli):
-        module.add_parser(sub)
+    from skfric.cli import build_parser
+    parser = build_parser()
+    (sub,) = [a for a in parser._actions if a.dest == "command"]
     return sub.choices
 
 
@@ -288,6 +282,62 @@ def test_same_thing_same_flag_across_subcommands():
     assert "--alpha" not in flags["theory"]
     for name in ("run", "sweep"):
         assert {"--snapshot-du", "--stop-after-events", "--u-end"} <= flags[name]
+
+
+def _setting_actions(parser) -> dict:
+    from skfric import presets
+    actions = [a for a in parser._actions if a.dest in presets.SETTINGS]
+    assert len(actions) == len({a.dest for a in actions}), "a setting with two flags"
+    return {a.dest: a for a in actions}
+
+
+def test_run_and_sweep_share_one_flag_per_setting():
+    """Catches the settings' flags written twice (``run`` and ``sweep`` described them
+    separately and their help and defaults drifted), a setting without a flag or with two,
+    and a flag the sweep offers that the sweep's cases refuse."""
+    from skfric import presets, sweep
+    from skfric.cli import settings
+    assert sorted(e.setting for e in settings.table()) == sorted(presets.SETTINGS)
+    commands = _subcommands()
+    run, swept = _setting_actions(commands["run"]), _setting_actions(commands["sweep"])
+    assert set(run) == set(presets.SETTINGS)
+    assert set(swept) == set(sweep.SETTINGS)
+    for name, action in swept.items():
+        assert action.option_strings == run[name].option_strings == ["--" + name.replace(
+            "_", "-")]
+        assert action.help == run[name].help and action.metavar == run[name].metavar
+        assert action.default is None and run[name].default is None  # the preset decides
+        assert action.nargs == "+"
+
+
+def test_setting_help_shows_the_library_defaults():
+    """Catches a default number copied into the help text instead of read from
+    :func:`skfric.presets.preset` and :class:`skfric.params.Numerics`."""
+    import inspect
+
+    from skfric import presets
+    from skfric.params import Numerics
+    keywords = inspect.signature(presets.preset).parameters
+    helps = {a.dest: a.help for a in _subcommands()["run"]._actions}
+    for name in ("L", "W", "H", "dx", "p_ext"):
+        assert f"(default {keywords[name].default:g})" in helps[name], name
+    assert f"(default {presets.DEFAULT_U_END:g})" in helps["u_end"]
+    assert f"(default {keywords['name'].default})" in helps["preset"]
+    assert f"(default {Numerics().integrator})" in helps["integrator"]
+    assert f"{Numerics().safety:g} x the stable step" in helps["dt"]
+    assert f"v_e = {presets.VE_OVER_VROD:g} V_rod" in helps["law"]
+
+
+def test_theory_and_figures_alpha_defaults_are_the_models():
+    """Catches thickness parameters copied into the command line instead of taken from the
+    model modules."""
+    from skfric.analysis import large_l, large_w, otsuki2013
+    defaults = {name: {a.dest: a.default for a in p._actions}
+                for name, p in _subcommands().items()}
+    for name in ("theory", "figures"):
+        assert defaults[name]["alpha_a"] == large_l.ALPHA_A
+        assert defaults[name]["alpha_b"] == large_w.ALPHA_B
+    assert defaults["theory"]["alpha_2013"] == otsuki2013.ALPHA
 
 
 def test_version_flag(capsys):

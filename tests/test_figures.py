@@ -7,7 +7,8 @@ import json
 import numpy as np
 import pytest
 
-from skfric import Result, events, figures, figures_cli
+from skfric import Result, events, figures
+from skfric.cli import figures as figures_cli
 from skfric.analysis import large_l
 
 from test_events import stick_slip_result

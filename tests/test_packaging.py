@@ -81,14 +81,15 @@ def test_require_names_the_extra():
 
 def test_analysis_does_not_load_the_3d_kernels():
     """Catches an eager import (in ``skfric/__init__.py`` or the analysis package) that makes
-    the 1D theory compile the 3D stepping code."""
+    the 1D theory compile the 3D stepping code, or load the command line that sits above
+    it."""
     out = _python("import skfric.analysis, sys\n"
                   "print(' '.join(sorted(m for m in sys.modules if m.startswith('skfric'))))")
     assert out.returncode == 0, out.stderr
     loaded = set(out.stdout.split())
     assert "skfric.analysis" in loaded
     heavy = {"skfric.kernels", "skfric.stencil", "skfric.loop", "skfric.implicit",
-             "skfric.simulation"}
+             "skfric.simulation", "skfric.cli"}
     assert not loaded & heavy
 
 

@@ -93,7 +93,7 @@ def test_sweep_survives_a_killed_worker_isolates_a_bad_case_and_never_works_twic
     assert stamps == {p: p.stat().st_mtime_ns for p in (tmp_path / "cases").rglob("summary.json")}
 
     # the table feeds skfric figures: its completed cases, by folder or by the csv itself
-    from skfric import figures_cli
+    from skfric.cli import figures as figures_cli
     completed = [tmp_path / "cases" / c.name for c in cases[:4]]
     assert figures_cli.find_runs(tmp_path) == completed
     assert figures_cli.find_runs(tmp_path / "sweep.csv") == completed

@@ -7,7 +7,8 @@ import shutil
 import numpy as np
 import pytest
 
-from skfric import cli, sweep, sweep_cli
+from skfric import cli, sweep
+from skfric.cli import sweep as sweep_cli
 from skfric.sweep import Case
 
 pytest.importorskip("distributed")

@@ -25,13 +25,14 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import sys
 from pathlib import Path
 
-from . import events as ev
+from .. import events as ev
+from .. import figures as F
+from ..analysis.large_l import ALPHA_A
+from ..analysis.large_w import ALPHA_B
+from ..results import Result
 from .arglist import ListArg
-from . import figures as F
-from .results import Result
 
 
 #: Default most frames of an animation (``--animate-every`` chosen to stay below).
@@ -54,10 +55,10 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                     help="file formats among png, pdf, svg, a list: spaces or commas "
                          "(default: png pdf)")
     theory = p.add_argument_group("theory lines and event analysis")
-    theory.add_argument("--alpha-a", type=float, default=F.ALPHA_A,
-                        help=f"alpha_A of the large-L theory lines (default {F.ALPHA_A:g})")
-    theory.add_argument("--alpha-b", type=float, default=F.ALPHA_B,
-                        help=f"alpha_B of the large-W theory lines (default {F.ALPHA_B:g})")
+    theory.add_argument("--alpha-a", type=float, default=ALPHA_A,
+                        help=f"alpha_A of the large-L theory lines (default {ALPHA_A:g})")
+    theory.add_argument("--alpha-b", type=float, default=ALPHA_B,
+                        help=f"alpha_B of the large-W theory lines (default {ALPHA_B:g})")
     theory.add_argument("--drop", type=float, default=None,
                         help="smallest F_T/F_N fall that makes an event (default: the run's)")
     render = p.add_argument_group("pyvista renderings")
@@ -77,7 +78,7 @@ def find_runs(source: Path) -> list[Path]:
     source = Path(source)
     table = source if source.suffix == ".csv" else source / "sweep.csv"
     if table.is_file():
-        from .sweep import read_table
+        from ..sweep import read_table
         runs = [table.parent / row["folder"] for row in read_table(table)
                 if row["status"] == "completed"]
         if not runs:
@@ -112,8 +113,8 @@ def _suffix_s12(point: F.RunPoint) -> str:
     return "figS12"
 
 
-def build(source: Path, out: Path, formats=F.FORMATS, alpha_a: float = F.ALPHA_A,
-          alpha_b: float = F.ALPHA_B, drop: float | None = None, pyvista: bool = False,
+def build(source: Path, out: Path, formats=F.FORMATS, alpha_a: float = ALPHA_A,
+          alpha_b: float = ALPHA_B, drop: float | None = None, pyvista: bool = False,
           animate: bool = False, animate_every: int | None = None, log=print) -> dict:
     """Make every figure the runs under ``source`` allow; return the manifest.
 
@@ -138,62 +139,95 @@ def build(source: Path, out: Path, formats=F.FORMATS, alpha_a: float = F.ALPHA_A
         ``files`` (list of str), ``runs`` (per run: tag, sizes, ``mu_M``, ``A_c/A_0``, ...),
         ``snapshot_suggestions`` (tag -> ``U_1..U_4``).
     """
-    source, out = Path(source), Path(out)
-    formats = tuple(formats)
+    source, out, formats = Path(source), Path(out), tuple(formats)
     out.mkdir(parents=True, exist_ok=True)
     settings = {} if drop is None else {"drop": drop}
+    render = dict(animate=animate, animate_every=animate_every) if pyvista else None
     files: list[Path] = []
-    rows, suggestions = [], {}
-    points = []
+    rows, suggestions, points = [], {}, []
     for run in find_runs(source):
         tag = _tag(run, source)
         result = Result.load(run)
         analysis = ev.analyse(result, **settings)
         point = F.run_point(result, name=tag, **settings)
-        points.append(point)
-        files += F.fig2a(result, out / f"fig2a_{tag}", formats, analysis=analysis,
-                         title=f"{tag}: L/H={point.L / point.H:g}, W/H={point.W / point.H:g}, "
-                               f"P_ext={point.p_ext:g}")
-        files += F.fig3b(result, out / f"fig3b_{tag}", formats, analysis=analysis)
         targets = ev.snapshot_targets(analysis)
-        if F.snapshots(result):
-            files += F.fig3a(result, out / f"fig3a_{tag}", formats, analysis=analysis)
-            files += F.fig5(result, out / f"fig5_{tag}", formats, analysis=analysis)
-            files += F.fig_s12(result, out / f"{_suffix_s12(point)}_{tag}", formats,
-                               analysis=analysis)
-            if pyvista:
-                from . import viz
-                U3 = targets.get("U3")
-                for field in ("slip", "fric_over_p", "p"):
-                    files.append(viz.render_interface(result, out / f"map_{tag}_{field}.png",
-                                                      field=field, U=U3))
-                n_snap = len(result.interface["U"])
-                if animate and n_snap >= 2:
-                    every = animate_every or max(1, -(-n_snap // MAX_FRAMES))
-                    files.append(viz.animate_interface(result, out / f"anim_{tag}.gif",
-                                                       every=every))
+        files += _run_figures(result, analysis, point, out, tag, formats)
+        if render is not None and F.snapshots(result):
+            files += _renderings(result, targets.get("U3"), out, tag, **render)
         if targets and not _covered(result, targets):
-            # a snapshot is taken at the first record with U >= the target: aim half a
-            # record before the record of each instant
-            half = 0.5 * _record_du(result)
-            suggestions[tag] = {k: u - half for k, u in targets.items()}
-        st = analysis.stationary
-        rows.append({"run": tag, "L/H": point.L / point.H, "W/H": point.W / point.H,
-                     "P_ext/E": point.p_ext / F._E(point), "dx/H": point.dx / point.H,
-                     "U_end": float(result.series["U"][-1]) if len(result.series["U"]) else 0.0,
-                     "n_events": len(analysis.events), "n_bulk": len(analysis.bulk),
-                     "mu_M": point.mu_m, "mu_M_std": point.mu_m_std,
-                     "A_c/A_0": point.area_c, "A_c/A_0_std": point.area_c_std,
-                     "stationary": point.stationary,
-                     "stationary_cycles": len(st.cycles) if st else 0,
-                     "mu_M_first": analysis.events[0].mu_m if analysis.events else None})
+            suggestions[tag] = _suggested_snapshots(result, targets)
+        points.append(point)
+        rows.append(_row(result, analysis, point, tag))
         log(f"{tag}: {len(analysis.events)} events ({len(analysis.bulk)} bulk), mu_M = "
             f"{_fmt(point.mu_m)}, A_c/A_0 = {_fmt(point.area_c)}"
             + ("" if point.stationary else " (not stationary)"))
-    families = []
+    files += _family_figures(points, out, formats, alpha_a, alpha_b)
+    _write_csv(out / "runs.csv", rows)
+    manifest = {"files": [str(f) for f in files], "runs": rows,
+                "snapshot_suggestions": suggestions}
+    (out / "figures.json").write_text(json.dumps(manifest, indent=2) + "\n")
+    return manifest
+
+
+def _run_figures(result, analysis, point, out: Path, tag: str, formats) -> list[Path]:
+    """The figures of one run: Figs. 2(a) and 3(b); with snapshots Figs. 3(a), 5, S1/S2."""
+    files = F.fig2a(result, out / f"fig2a_{tag}", formats, analysis=analysis,
+                    title=f"{tag}: L/H={point.L / point.H:g}, W/H={point.W / point.H:g}, "
+                          f"P_ext={point.p_ext:g}")
+    files += F.fig3b(result, out / f"fig3b_{tag}", formats, analysis=analysis)
+    if F.snapshots(result):
+        files += F.fig3a(result, out / f"fig3a_{tag}", formats, analysis=analysis)
+        files += F.fig5(result, out / f"fig5_{tag}", formats, analysis=analysis)
+        files += F.fig_s12(result, out / f"{_suffix_s12(point)}_{tag}", formats,
+                           analysis=analysis)
+    return files
+
+
+def _renderings(result, U3, out: Path, tag: str, animate: bool,
+                animate_every: int | None) -> list[Path]:
+    """pyvista maps of one run at ``U_3`` (the nearest snapshot) and its animation."""
+    from .. import viz
+    files = [viz.render_interface(result, out / f"map_{tag}_{field}.png", field=field, U=U3)
+             for field in ("slip", "fric_over_p", "p")]
+    n_snap = len(result.interface["U"])
+    if animate and n_snap >= 2:
+        every = animate_every or max(1, -(-n_snap // MAX_FRAMES))
+        files.append(viz.animate_interface(result, out / f"anim_{tag}.gif", every=every))
+    return files
+
+
+def _suggested_snapshots(result, targets: dict) -> dict:
+    """``--snapshot-u`` values that would give the maps at the instants ``targets``."""
+    # a snapshot is taken at the first record with U >= the target: aim half a record
+    # before the record of each instant
+    half = 0.5 * _record_du(result)
+    return {k: u - half for k, u in targets.items()}
+
+
+def _row(result, analysis, point, tag: str) -> dict:
+    """One run's line of ``runs.csv``."""
+    st = analysis.stationary
+    U = result.series["U"]
+    return {"run": tag, "L/H": point.L / point.H, "W/H": point.W / point.H,
+            "P_ext/E": point.p_ext / F._E(point), "dx/H": point.dx / point.H,
+            "U_end": float(U[-1]) if len(U) else 0.0,
+            "n_events": len(analysis.events), "n_bulk": len(analysis.bulk),
+            "mu_M": point.mu_m, "mu_M_std": point.mu_m_std,
+            "A_c/A_0": point.area_c, "A_c/A_0_std": point.area_c_std,
+            "stationary": point.stationary,
+            "stationary_cycles": len(st.cycles) if st else 0,
+            "mu_M_first": analysis.events[0].mu_m if analysis.events else None}
+
+
+def _family_figures(points, out: Path, formats, alpha_a: float,
+                    alpha_b: float) -> list[Path]:
+    """Figs. 2(b,c), 3(c,d), 4 and S3 over the runs of each physics family (``_f<k>``
+    appended when there are several)."""
+    families = []  # by equality: a family may hold lists, which cannot be hashed
     for p in points:
         if p.family not in families:
             families.append(p.family)
+    files = []
     for k, fam in enumerate(families):
         sel = [p for p in points if p.family == fam]
         sfx = "" if len(families) == 1 else f"_f{k}"
@@ -203,11 +237,7 @@ def build(source: Path, out: Path, formats=F.FORMATS, alpha_a: float = F.ALPHA_A
         files += F.fig3d(sel, out / f"fig3d{sfx}", formats, alpha=alpha_b)
         files += F.fig4(sel, out / f"fig4{sfx}", formats)
         files += F.fig_s3(sel, out / f"figS3{sfx}", formats, alpha_a=alpha_a)
-    _write_csv(out / "runs.csv", rows)
-    manifest = {"files": [str(f) for f in files], "runs": rows,
-                "snapshot_suggestions": suggestions}
-    (out / "figures.json").write_text(json.dumps(manifest, indent=2) + "\n")
-    return manifest
+    return files
 
 
 def _record_du(result) -> float:
@@ -271,18 +301,3 @@ def main(args) -> int:
         print(f"{tag}: no snapshot within a record of U_1..U_4 (the maps use the nearest); "
               f"for exact maps rerun with --snapshot-u {us}")
     return 0
-
-
-def _standalone(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m skfric.figures_cli")
-    sub = parser.add_subparsers(dest="command", required=True)
-    add_parser(sub)
-    args = parser.parse_args(["figures", *(sys.argv[1:] if argv is None else argv)])
-    try:
-        return main(args)
-    except ValueError as err:
-        parser.exit(2, f"skfric figures: error: {err}\n")
-
-
-if __name__ == "__main__":
-    sys.exit(_standalone())

@@ -3,62 +3,9 @@
 from __future__ import annotations
 
 import argparse
-import inspect
 from pathlib import Path
 
-from .arglist import ListArg
-
-
-def _preset_default(name: str) -> str:
-    """The default of a setting, read from :func:`skfric.presets.preset` itself."""
-    from .presets import preset
-    default = inspect.signature(preset).parameters[name].default
-    if name == "name":
-        return f"default {default}"
-    return "default: the preset's" + ("" if default is None else f", {default:g}")
-
-
-def _flags() -> dict[str, list[tuple[str, str, type, str]]]:
-    """The swept flags by argument group: (flag, setting, type of a value, help)."""
-    import laws
-
-    from .params import INTEGRATORS
-    from .presets import PRESETS
-    return {
-        "block and load": [
-            ("--preset", "preset", str, "parameter set(s): " + ", ".join(PRESETS)
-             + " (" + _preset_default("name") + ")"),
-            ("--L", "L", float, "block length along the push (" + _preset_default("L") + ")"),
-            ("--W", "W", float, "block width (" + _preset_default("W") + ")"),
-            ("--H", "H", float, "block height (" + _preset_default("H") + ")"),
-            ("--p-ext", "p_ext", float, "top pressure / E (" + _preset_default("p_ext") + ")"),
-            ("--v-rod", "v_rod", float, "rod speed (" + _preset_default("v_rod") + ")"),
-            ("--u-end", "u_end", float,
-             "final rod displacement; a rerun with a larger value extends the completed "
-             "cases from their last checkpoint (" + _preset_default("u_end") + ")"),
-            ("--stop-after-events", "stop_after_events", int,
-             "stop before --u-end once this many stick-slip events are over (default: run to "
-             "--u-end)"),
-        ],
-        "law and numerics": [
-            ("--law", "law", str,
-             "friction law(s) NAME[:key=value,...], separated by spaces only (a spec has "
-             "commas), e.g. coulomb 'velocity-weakening:mu_s=0.4,v_c=1e-3' (default: the "
-             "preset's velocity-weakening law, v_e = 0.025 v_rod). Laws and their defaults: "
-             + "; ".join(laws.spec_help().splitlines())),
-            ("--dx", "dx", float, "cube side of the mesh (" + _preset_default("dx") + ")"),
-            ("--dt", "dt", float, "time step of the explicit integrator (default 0.9 x the "
-             "stable step)"),
-            ("--integrator", "integrator", str, " or ".join(INTEGRATORS)
-             + " (default explicit; see skfric run --help)"),
-            ("--dt-factor", "dt_factor", float,
-             "implicit step / explicit stable step (required with --integrator implicit)"),
-            ("--record-du", "record_du", float, "U between records (default dx/5000)"),
-            ("--snapshot-du", "snapshot_du", float,
-             "store interface snapshots at every multiple of this U up to --u-end (default "
-             "none)"),
-        ],
-    }
+from . import settings
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
@@ -67,18 +14,14 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         "sweep", help="run a grid of cases on dask (local cluster by default)",
         description="Run every combination of the listed values, one case per dask worker "
         "process. A flag takes one value or a list, separated by spaces or commas "
-        "(--p-ext 0.002 0.004 or --p-ext 0.002,0.004; laws by spaces only). Each case writes "
-        "OUT/cases/NAME as soon as it ends and OUT/sweep.csv is kept current. Running the "
+        "(--p-ext 0.002 0.004 or --p-ext 0.002,0.004; laws by spaces only, a law spec has "
+        "commas of its own). Each case writes OUT/cases/NAME as soon as it ends and "
+        "OUT/sweep.csv is kept current. Running the "
         "same command again skips finished cases and resumes unfinished ones from their last "
         "checkpoint; a killed worker's case is retried from its checkpoint. A case folder "
         "that holds a run of other settings is refused (see --recompute). Values are "
         "dimensionless (H = rho = E = 1); a setting not given keeps the preset's default.")
-    for title, flags in _flags().items():
-        group = p.add_argument_group(title)
-        for flag, setting, kind, text in flags:
-            group.add_argument(flag, dest=setting, action=ListArg, kind=kind,
-                               commas=setting != "law", default=None, metavar="VALUE",
-                               help=text)
+    settings.add_sweep_flags(p)
     run = p.add_argument_group("sweep execution")
     run.add_argument("--out", type=Path, required=True, help="sweep folder (on a cluster: "
                      "on a file system shared by the workers, at the same path on every node)")
@@ -106,16 +49,10 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     return p
 
 
-def _swept(args) -> dict[str, list]:
-    """The given settings and their values (a setting not given is left to the preset)."""
-    return {setting: getattr(args, setting)
-            for flags in _flags().values() for _, setting, _, _ in flags
-            if getattr(args, setting, None) is not None}
-
-
-def _as_flags(settings: dict) -> str:
+def _as_flags(values: dict) -> str:
+    """The settings of a case as the flags that would give it."""
     return " ".join(f"--{k.replace('_', '-')} {v:g}" if isinstance(v, float)
-                    else f"--{k.replace('_', '-')} {v}" for k, v in settings.items())
+                    else f"--{k.replace('_', '-')} {v}" for k, v in values.items())
 
 
 def cases_from_args(args):
@@ -126,8 +63,8 @@ def cases_from_args(args):
     ValueError
         For the first case whose parameters are invalid, naming its flags and values.
     """
-    from .sweep import grid
-    cases = grid(_swept(args))
+    from ..sweep import grid
+    cases = grid(settings.given(args, swept=True))
     for case in cases:
         try:
             case.params()
@@ -139,7 +76,7 @@ def cases_from_args(args):
 
 def main(args) -> int:
     """Run ``skfric sweep``; 0 when no case failed, 1 otherwise."""
-    from .sweep import run_sweep
+    from ..sweep import run_sweep
     cases = cases_from_args(args)
     if args.checkpoint_every_s < 0:
         raise ValueError(f"--checkpoint-every-s {args.checkpoint_every_s:g} is outside the "

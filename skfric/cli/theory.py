@@ -1,28 +1,20 @@
 """``skfric theory``: the simplified-model predictions, and optionally 1D runs beside them.
 
-Wire into ``skfric/cli.py`` with::
-
-    from .analysis import theory_cli
-    theory_cli.add_parser(sub)                  # next to _add_run_parser(sub)
-    ...
-    if args.command == "theory":
-        return theory_cli.main(args)
-
-It also runs alone: ``python -m skfric.analysis.theory_cli --model large-l --L 4 --p-ext 0.012``.
+The models live in :mod:`skfric.analysis`; this module only reads the flags and prints or
+plots what the models give.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import sys
 import time
 
 import numpy as np
 
-from ..arglist import ListArg
-from . import large_l, large_w, otsuki2013
-from .common import CORRECTED, PAPER
+from ..analysis import large_l, large_w, otsuki2013
+from ..analysis.common import CORRECTED, PAPER
+from .arglist import ListArg
 
 _MODULES = {"large-l": large_l, "large-w": large_w, "otsuki2013": otsuki2013}
 #: The flag (``args`` attribute) holding each model's thickness parameter.
@@ -105,7 +97,7 @@ def predict(model: str, p_ext, size: float, alpha: float, params=PAPER) -> list[
 
 
 def _simulate(model, p, size, alpha, params, dx, n_events):
-    from . import sim1d
+    from ..analysis import sim1d
 
     t0 = time.perf_counter()
     run = sim1d.run_model(model, p, size, alpha, dx=dx, params=params, n_events=n_events)
@@ -160,23 +152,48 @@ def _table(rows, simulate) -> str:
     return "\n".join(lines)
 
 
-def main(args) -> int:
-    """Run the ``theory`` subcommand from parsed ``args``; return the exit status.
-
-    Invalid values raise ``ValueError`` (``skfric.cli`` turns it into a usage error).
-    """
-    model = args.model
-    params = _PARAMS[args.preset]
-    size = args.W if model == "large-w" else args.L
+def _check(args) -> None:
+    """Refuse thickness parameters and event counts outside their ranges."""
     for name in _ALPHA_FLAG.values():
         value = getattr(args, name)
         if not (np.isfinite(value) and value > 0):
             raise ValueError(f"--{name.replace('_', '-')} = {value:g} is outside the allowed "
                              "range (0, inf)")
-    alpha = getattr(args, _ALPHA_FLAG[model])
     if args.stop_after_events < 1:
         raise ValueError(f"--stop-after-events = {args.stop_after_events} is outside the "
                          "allowed range: integers >= 1")
+
+
+def _plots(args, rows, size: float, alpha: float, params) -> list[str]:
+    """Write the figures that ``--plot`` and ``--paper-figure`` ask for; return their paths."""
+    from ..analysis.plots import model_figure, theory_figure
+    written = []
+    if args.plot:
+        sizes = sorted({1.0, 2.0, 4.0, 8.0, float(size)})
+        marks = [(r["p_ext"], size, r["sim_mu_m"], r["sim_area_c_slow"])
+                 for r in rows if "sim_mu_m" in r]
+        model_figure(args.model, args.plot, alpha=alpha, sizes=sizes, params=params,
+                     marks=marks)
+        written.append(args.plot)
+    if args.paper_figure:
+        theory_figure(args.paper_figure, alpha_a=args.alpha_a, alpha_b=args.alpha_b,
+                      params=params)
+        written.append(args.paper_figure)
+    return written
+
+
+def main(args) -> int:
+    """Run ``skfric theory`` with parsed ``args``; return the exit status.
+
+    Raises
+    ------
+    ValueError
+        For a thickness parameter or event count outside its range.
+    """
+    _check(args)
+    model, params = args.model, _PARAMS[args.preset]
+    size = args.W if model == "large-w" else args.L
+    alpha = getattr(args, _ALPHA_FLAG[model])
     rows = predict(model, args.p_ext, size, alpha, params)
     if args.simulate:
         for r in rows:
@@ -189,35 +206,8 @@ def main(args) -> int:
         print(f"skfric theory: model {model}, {name} = {size / params.H:g}, alpha = {alpha:g}, "
               f"preset {args.preset}")
         print(_table(rows, args.simulate))
-    if args.plot:
-        from .plots import model_figure
-        sizes = sorted({1.0, 2.0, 4.0, 8.0, float(size)})
-        marks = [(r["p_ext"], size, r["sim_mu_m"], r["sim_area_c_slow"])
-                 for r in rows if "sim_mu_m" in r]
-        model_figure(model, args.plot, alpha=alpha, sizes=sizes, params=params, marks=marks)
-        if not args.json:
-            print(f"wrote {args.plot}")
-    if args.paper_figure:
-        from .plots import theory_figure
-        theory_figure(args.paper_figure, alpha_a=args.alpha_a, alpha_b=args.alpha_b,
-                      params=params)
-        if not args.json:
-            print(f"wrote {args.paper_figure}")
+    written = _plots(args, rows, size, alpha, params) if args.plot or args.paper_figure else []
+    if not args.json:
+        for path in written:
+            print(f"wrote {path}")
     return 0
-
-
-def _standalone(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m skfric.analysis.theory_cli")
-    sub = parser.add_subparsers(dest="command")
-    add_parser(sub)
-    argv = list(sys.argv[1:] if argv is None else argv)
-    args = parser.parse_args(["theory", *argv])
-    try:
-        return main(args)
-    except ValueError as err:
-        parser.exit(2, f"skfric theory: error: {err}\n")
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(_standalone())

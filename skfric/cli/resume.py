@@ -1,0 +1,82 @@
+"""The parameters of a resumed ``skfric run``: the checkpoint's, extended by a few flags."""
+
+from __future__ import annotations
+
+import laws
+
+from .. import presets
+from .errors import UsageError
+
+#: Settings a resumed run may change (it goes further, or records more on the way).
+EXTENDABLE = ("u_end", "stop_after_events", "snapshot_u", "snapshot_du")
+
+
+def law_text(law) -> str:
+    """A law as its spec, or its description when it has none (per-node parameters)."""
+    try:
+        return laws.to_spec(law)
+    except ValueError:
+        return str(law.describe())
+
+
+def _stored_values(stored) -> dict:
+    """The checkpoint's value of every setting that is a plain number or name."""
+    g, load, num = stored.geometry, stored.loading, stored.numerics
+    return {"L": g.L, "W": g.W, "H": g.H, "dx": g.dx, "p_ext": load.p_ext,
+            "v_rod": load.v_rod, "dt": num.dt, "record_du": num.record_du,
+            "integrator": num.integrator, "dt_factor": num.dt_factor}
+
+
+def _differences(given: dict, stored) -> list[str]:
+    """``--flag value (the checkpoint's: ...)`` for every given setting that a resume may
+    not change and that differs from the checkpoint's."""
+    values = _stored_values(stored)
+    differ = []
+    for key, value in given.items():
+        if key in EXTENDABLE:
+            continue
+        if key == "law":
+            same = laws.from_spec(value, v_rod=stored.loading.v_rod) == stored.law
+            have = law_text(stored.law)
+        elif key == "preset":
+            same = presets.preset(value).material == stored.material
+            have = f"material {stored.material}"
+        else:
+            same, have = value == values[key], values[key]
+        if not same:
+            differ.append(f"--{key.replace('_', '-')} {value} (the checkpoint's: {have})")
+    return differ
+
+
+def resume_params(args, given: dict, stored):
+    """The parameters of a resumed run: the checkpoint's, extended by :data:`EXTENDABLE`.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed ``skfric run`` flags (``out``, ``resume``).
+    given : dict
+        The settings given on the command line.
+    stored : skfric.params.SimulationParams
+        The checkpoint's parameters.
+
+    Raises
+    ------
+    UsageError
+        Naming every other flag whose value differs from the checkpoint's.
+    """
+    differ = _differences(given, stored)
+    if args.out is not None and args.out.resolve() != args.resume.resolve():
+        differ.append(f"--out {args.out} (a resumed run writes into --resume {args.resume})")
+    if differ:
+        raise UsageError("a resumed run keeps its checkpoint's parameters; these flags differ "
+                         "from them: " + "; ".join(differ) + ". Only --u-end, "
+                         "--stop-after-events, --snapshot-u and --snapshot-du may change")
+    changes = {k: given[k] for k in ("u_end", "stop_after_events") if k in given}
+    u_end = changes.get("u_end", stored.u_end)
+    snapshots = tuple(given.get("snapshot_u", ()))
+    if "snapshot_du" in given:
+        snapshots += presets.snapshots_every(given["snapshot_du"], u_end)
+    if snapshots:
+        changes["snapshot_u"] = tuple(sorted(set(stored.snapshot_u) | set(snapshots)))
+    return stored.replace(**changes) if changes else stored
