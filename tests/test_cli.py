@@ -308,6 +308,18 @@ def test_run_and_sweep_share_one_flag_per_setting():
         assert action.help == run[name].help and action.metavar == run[name].metavar
         assert action.default is None and run[name].default is None  # the preset decides
         assert action.nargs == "+"
+    from skfric.cli.sweep import NAME_ORDER
+    assert sorted(NAME_ORDER) == sorted(sweep.SETTINGS)  # every swept setting, once
+
+
+def test_sweep_case_names_keep_their_order():
+    """Catches case folders renamed by a new order of the flags (a rerun of an earlier
+    sweep would no longer find its cases)."""
+    from skfric.cli import build_parser
+    from skfric.cli.sweep import cases_from_args
+    args = build_parser().parse_args(["sweep", "--out", "unused", "--dx", "0.1", "0.05",
+                                      "--p-ext", "0.004", "0.012"])
+    assert cases_from_args(args)[0].name == "P0.004_dx0.1"
 
 
 def test_setting_help_shows_the_library_defaults():

@@ -7,6 +7,12 @@ from pathlib import Path
 
 from . import settings
 
+#: The order of the swept settings in a case's folder name (``P0.004_dx0.05``). It is the
+#: order earlier versions used: a different one would rename the cases, and a rerun of the
+#: same command would no longer find the case folders of the earlier sweep.
+NAME_ORDER = ("preset", "L", "W", "H", "p_ext", "v_rod", "u_end", "stop_after_events", "law",
+              "dx", "dt", "integrator", "dt_factor", "record_du", "snapshot_du")
+
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
     """Add ``skfric sweep`` to the subcommands of ``skfric``."""
@@ -49,6 +55,13 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     return p
 
 
+def _swept(args) -> dict[str, list]:
+    """The given settings and their values in :data:`NAME_ORDER` (a setting not given is
+    left to the preset)."""
+    values = settings.given(args, swept=True)
+    return {k: values[k] for k in NAME_ORDER if k in values}
+
+
 def _as_flags(values: dict) -> str:
     """The settings of a case as the flags that would give it."""
     return " ".join(f"--{k.replace('_', '-')} {v:g}" if isinstance(v, float)
@@ -64,7 +77,7 @@ def cases_from_args(args):
         For the first case whose parameters are invalid, naming its flags and values.
     """
     from ..sweep import grid
-    cases = grid(settings.given(args, swept=True))
+    cases = grid(_swept(args))
     for case in cases:
         try:
             case.params()
