@@ -10,7 +10,7 @@
 * :mod:`.sim1d` -- explicit 1D simulators of the three models with the ``laws`` kernels;
 * :mod:`.checks` -- the algebra checks (closed forms, asymptotic limits);
 * :mod:`.validate` -- the validation runs tabulated in docs/analysis.md;
-* :mod:`.plots`, :mod:`.theory_cli` -- figures and the ``skfric theory`` command.
+* :mod:`.plots` -- figures (the ``skfric theory`` command is :mod:`skfric.cli.theory`).
 """
 
 from . import large_l, large_w, otsuki2013

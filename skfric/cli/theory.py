@@ -12,11 +12,11 @@ import time
 
 import numpy as np
 
-from ..analysis import large_l, large_w, otsuki2013
+from ..analysis import otsuki2013
 from ..analysis.common import CORRECTED, PAPER
+from ..analysis.models import ALPHA, MODELS
 from .arglist import ListArg
 
-_MODULES = {"large-l": large_l, "large-w": large_w, "otsuki2013": otsuki2013}
 #: The flag (``args`` attribute) holding each model's thickness parameter.
 _ALPHA_FLAG = {"large-l": "alpha_a", "large-w": "alpha_b", "otsuki2013": "alpha_2013"}
 _PARAMS = {"iwashita2023": PAPER, "iwashita2023-corrected": CORRECTED}
@@ -32,7 +32,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         "(11)-(13); otsuki2013: Supplementary Note 3. Dimensionless (H = rho = E = 1). "
         "With --simulate, also the 1D simulator of the model.")
     model = p.add_argument_group("model")
-    model.add_argument("--model", choices=tuple(_MODULES), default="large-l",
+    model.add_argument("--model", choices=tuple(MODELS), default="large-l",
                        help="which simplified model (default large-l)")
     model.add_argument("--L", type=float, default=4.0,
                        help="block length L/H (large-l, otsuki2013; default 4)")
@@ -41,15 +41,15 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     model.add_argument("--p-ext", action=ListArg, kind=float, default=[0.012],
                        help="external pressure(s) P_ext/E, a list: spaces or commas "
                             "(default 0.012)")
-    model.add_argument("--alpha-a", type=float, default=large_l.ALPHA_A,
-                       help=f"alpha_A of the large-L model (default {large_l.ALPHA_A:g}, the "
+    model.add_argument("--alpha-a", type=float, default=ALPHA["large-l"],
+                       help=f"alpha_A of the large-L model (default {ALPHA['large-l']:g}, the "
                             "paper's)")
-    model.add_argument("--alpha-b", type=float, default=large_w.ALPHA_B,
-                       help=f"alpha_B of the large-W model (default {large_w.ALPHA_B:g}, the "
+    model.add_argument("--alpha-b", type=float, default=ALPHA["large-w"],
+                       help=f"alpha_B of the large-W model (default {ALPHA['large-w']:g}, the "
                             "paper's)")
-    model.add_argument("--alpha-2013", type=float, default=otsuki2013.ALPHA,
+    model.add_argument("--alpha-2013", type=float, default=ALPHA["otsuki2013"],
                        help="alpha of the otsuki2013 model (default "
-                            f"{otsuki2013.ALPHA:g}, the paper's)")
+                            f"{ALPHA['otsuki2013']:g}, the paper's)")
     model.add_argument("--preset", choices=tuple(_PARAMS), default="iwashita2023",
                        help="material and friction parameters (default iwashita2023, the "
                             "paper's Methods values)")
@@ -74,7 +74,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 def predict(model: str, p_ext, size: float, alpha: float, params=PAPER) -> list[dict]:
     """The theory numbers printed by the command, one dict per pressure."""
-    mod = _MODULES[model]
+    mod = MODELS[model]
     rows = []
     for p in np.atleast_1d(p_ext):
         p = float(p)
