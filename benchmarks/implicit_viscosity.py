@@ -1,10 +1,13 @@
-"""Measure the implicit-viscosity loop (skfric.implicit) against the explicit loop.
+"""Measure the implicit-viscosity loop (skfric.stepping.implicit) against the explicit loop.
 
 Usage (dimensionless units H = rho = E = 1)::
 
     NUMBA_NUM_THREADS=1 python benchmarks/implicit_viscosity.py run  --scheme explicit --L 0.5 --W 0.5
     NUMBA_NUM_THREADS=1 python benchmarks/implicit_viscosity.py run  --scheme implicit --factor 96 --theta 1
     NUMBA_NUM_THREADS=1 python benchmarks/implicit_viscosity.py step --factor 96 --theta 1
+
+``--theta`` other than 1 uses the Crank-Nicolson-weighted variant of
+``benchmarks/implicit_variants.py``.
 
 ``run``: relaxation and loading until the first slip event (``stop_after_events=1``), prints
 one JSON line (dt, steps, wall time, us/step, first mu_M and its U). ``step``: cost per step
@@ -21,8 +24,9 @@ import time
 import numpy as np
 
 import skfric
-from skfric.implicit import implicit_simulation
 from skfric.presets import preset
+
+from implicit_variants import variant_simulation
 
 
 def _params(a):
@@ -35,7 +39,7 @@ def run(a):
     if a.scheme == "explicit":
         sim = skfric.Simulation(p)
     else:
-        sim = implicit_simulation(p, dt_factor=a.factor, theta=a.theta,
+        sim = variant_simulation(p, dt_factor=a.factor, theta=a.theta,
                                   max_sweeps=a.max_sweeps, tol=a.tol)
     setup = time.perf_counter() - t0
     res = sim.run(threads=1)
@@ -55,7 +59,7 @@ def run(a):
 def step(a):
     p = _params(a)
     ex = skfric.Simulation(p).loop
-    im = implicit_simulation(p, dt_factor=a.factor, theta=a.theta, max_sweeps=a.max_sweeps,
+    im = variant_simulation(p, dt_factor=a.factor, theta=a.theta, max_sweeps=a.max_sweeps,
                              tol=a.tol).loop
     for lp in (ex, im):  # warm up (compilation) and leave the initial transient
         lp._advance(20, 0.0, False)

@@ -24,11 +24,9 @@ import numba
 import numpy as np
 
 from .assembly import assemble
-from .kernels import stencil_step_forces
-from .loop import ContactLoop, stable_dt
 from .mesh import build_mesh, pressure_load
 from .presets import preset
-from .stencil import build_stencil
+from .stepping import ContactLoop, CsrOperator, StencilOperator, build_stencil, stable_dt
 
 
 def _median_time(fn, repeats: int, min_time: float = 0.2) -> float:
@@ -71,10 +69,11 @@ def _case(dx: float, threads: tuple[int, ...], repeats: int, bandwidth: float) -
     rod = block.dofs(block.rod_nodes, 1)
     ndof = block.n_dofs
     loops = {name: ContactLoop(mats, f_ext, bottom, rod, params.law, dt,
-                               params.loading.v_rod, stencil=st)
-             for name, st, bottom in (("csr", None, block.bottom_nodes),
-                                      ("stencil", stencil, block.bottom_nodes),
-                                      ("stencil, no contact", stencil, block.bottom_nodes[:0]))}
+                               params.loading.v_rod, operator=op)
+             for name, op, bottom in (
+                 ("csr", CsrOperator(mats), block.bottom_nodes),
+                 ("stencil", StencilOperator(stencil), block.bottom_nodes),
+                 ("stencil, no contact", StencilOperator(stencil), block.bottom_nodes[:0]))}
     for name in ("csr", "stencil"):  # a loaded, sticking interface, as in a run
         loops[name].relax(v_tol=1.0, t_max=1.0)
     floating = loops["stencil, no contact"]  # same state; it cannot relax without contact
@@ -90,12 +89,10 @@ def _case(dx: float, threads: tuple[int, ...], repeats: int, bandwidth: float) -
         u[:] += dt * v
 
     stepper = loops["stencil"]
-    k_blocks, c_blocks, offsets, coupled, shape, _, comps = stepper._operator
-    minv_c, f_ext_c = (a.reshape(3, -1) for a in stepper._layout[:2])
+    minv_c, f_ext_c = (a.reshape(3, -1) for a in stepper.kernel_arrays[:2])
 
     def forces_only():  # on the loop's component-major state, as its step computes them
-        stencil_step_forces(k_blocks, c_blocks, offsets, coupled, shape, comps, minv_c,
-                            f_ext_c, dt)
+        stepper.operator.step_forces(minv_c, f_ext_c, dt)
 
     steps_per_call = 10
     nnzb = K.nnz // 9

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import kernels
+from .stepping import constraints as kernels
 
 #: Time-series columns, in order.
 SERIES = (

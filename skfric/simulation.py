@@ -12,17 +12,19 @@ from pathlib import Path
 import numpy as np
 
 from .assembly import assemble
-from .implicit import ImplicitViscosityLoop
-from .loop import ContactLoop, stable_dt
 from .mesh import build_mesh, pressure_load
 from .params import SimulationParams
-from .presets import VE_OVER_VROD
 from .progress import Progress
 from . import checkpoint, events
 from .record import COLUMN, DropTracker, Recorder, peaks_before_drops
 from .results import Result, versions
-from .stencil import build_stencil
+from .stepping import make_loop, operator_for, stable_dt
 from .threads import ThreadTuner
+
+#: Slip threshold of the recorder for a law without a regularisation speed ``v_e``, as a
+#: fraction of ``v_rod``: the paper's ``v_e / V_rod``, so that "slipping" means the same
+#: speed for every law of a comparison.
+SLIP_OVER_VROD = 0.025
 
 
 class SimulationError(RuntimeError):
@@ -47,37 +49,37 @@ class Simulation:
     """
 
     def __init__(self, params: SimulationParams):
+        num = params.numerics
+        operator = operator_for(num.integrator, num.operator)
+        if operator != num.operator:  # record the operator that runs
+            params = params.replace(numerics__operator=operator)
         self.params = params
         t0 = time.perf_counter()
         self.block = build_mesh(params.geometry, params.loading)
         self.matrices = assemble(self.block, params.material)
         self.assembly_s = time.perf_counter() - t0
         self.dt_stable = stable_dt(self.matrices)
-        num = params.numerics
-        dt = num.dt
-        if num.integrator == "implicit":
-            dt = num.dt_factor * self.dt_stable
-        elif dt is None:
-            dt = num.safety * self.dt_stable
-        elif dt > self.dt_stable:
-            raise ValueError(f"dt = {dt:g} exceeds the stability limit of this mesh: allowed "
-                             f"range (0, {self.dt_stable:.6g}]")
-        self.dt = dt
+        self.dt = self._time_step()
         load = params.loading
         self.f_ext = pressure_load(self.block, load.p_ext)
-        loop_args = (self.matrices, self.f_ext, self.block.bottom_nodes,
-                     self.block.dofs(self.block.rod_nodes, 1), params.law, dt, load.v_rod)
-        if num.integrator == "implicit":
-            self.loop = ImplicitViscosityLoop(*loop_args)
-        else:
-            stencil = (build_stencil(self.block, params.material)
-                       if num.operator == "stencil" else None)
-            self.loop = ContactLoop(*loop_args, stencil=stencil)
+        self.loop = make_loop(params, self.block, self.matrices, self.f_ext, self.dt)
         self.f_n = load.p_ext * params.geometry.area
         self.recorder = Recorder(self.block.bottom_area, self.f_n,
-                                 slip_threshold=VE_OVER_VROD * load.v_rod)
+                                 slip_threshold=slip_threshold(params.law, load.v_rod))
         self._stage = None  # bookkeeping of the loading stage, once it has started
         self.resumed_from = None
+
+    def _time_step(self) -> float:
+        """The step of ``params.numerics`` on this mesh; refuses one above the limit."""
+        num = self.params.numerics
+        if num.integrator == "implicit":
+            return num.dt_factor * self.dt_stable
+        if num.dt is None:
+            return num.safety * self.dt_stable
+        if num.dt > self.dt_stable:
+            raise ValueError(f"dt = {num.dt:g} exceeds the stability limit of this mesh: "
+                             f"allowed range (0, {self.dt_stable:.6g}]")
+        return num.dt
 
     @property
     def steps_per_record(self) -> int:
@@ -157,32 +159,55 @@ class Simulation:
             On a blow-up (non-finite state or runaway energy); names the step, t and U and
             carries the partial result (also written to ``out``).
         """
-        p = self.params
-        loop, rec = self.loop, self.recorder
         self._wall_start = time.perf_counter()
         tuner = ThreadTuner(threads)
         fresh = self._stage is None
         if fresh:
-            v_tol = p.numerics.relax_v_tol * p.loading.v_rod
-            relax_bar = Progress("relaxation t", enabled=progress)
-
-            def show(t, max_speed):
-                relax_bar.update(t, f"max speed {max_speed / v_tol:.3g} x the rest "
-                                    f"threshold {v_tol:.3g}")
             try:
-                relax_t = loop.relax(v_tol, p.numerics.relax_t_max, on_chunk=tuner.measured,
-                                     on_progress=show)
+                self._relax(tuner, progress)
             except BaseException:
                 tuner.restore()
                 raise
-            finally:
-                relax_bar.close()
-            rec.record(loop)
-            self._stage = {"relax_time": relax_t,
-                           "relax_wall_s": time.perf_counter() - self._wall_start,
-                           "energy0": loop.kinetic_energy() + loop.elastic_energy(),
-                           "loop_wall_s": 0.0, "wall_s": 0.0}
-        stage = self._stage
+        try:
+            status, message = self._load(tuner, progress, drop, observers, checkpointer, fresh)
+        finally:
+            tuner.restore()
+        wall_s = self._stage["wall_s"] + time.perf_counter() - self._wall_start
+        result = self._result(status, wall_s, drop)
+        if out is not None:
+            result.save(out)
+        if status == "blew-up":
+            raise SimulationError(message, result)
+        if status == "interrupted":
+            raise KeyboardInterrupt(message)
+        return result
+
+    def _relax(self, tuner: ThreadTuner, progress: bool) -> None:
+        """The relaxation stage: the load applied, the rod free, until the block is at rest;
+        then the first record and the loading stage's bookkeeping."""
+        p, loop = self.params, self.loop
+        v_tol = p.numerics.relax_v_tol * p.loading.v_rod
+        relax_bar = Progress("relaxation t", enabled=progress)
+
+        def show(t, max_speed):
+            relax_bar.update(t, f"max speed {max_speed / v_tol:.3g} x the rest "
+                                f"threshold {v_tol:.3g}")
+        try:
+            relax_t = loop.relax(v_tol, p.numerics.relax_t_max, on_chunk=tuner.measured,
+                                 on_progress=show)
+        finally:
+            relax_bar.close()
+        self.recorder.record(loop)
+        self._stage = {"relax_time": relax_t,
+                       "relax_wall_s": time.perf_counter() - self._wall_start,
+                       "energy0": loop.kinetic_energy() + loop.elastic_energy(),
+                       "loop_wall_s": 0.0, "wall_s": 0.0}
+
+    def _load(self, tuner, progress, drop, observers, checkpointer, fresh) -> tuple[str, str]:
+        """The loading stage up to ``u_end`` (or the events asked for): chunks of steps, a
+        record after each, then the snapshots, observers and checkpoints due. Returns the
+        status (``"completed"``, ``"blew-up"``, ``"interrupted"``) and its message."""
+        p, loop, rec, stage = self.params, self.loop, self.recorder, self._stage
         drops = DropTracker(drop)
         for row in rec.rows:
             drops.push(row[COLUMN["ratio"]])
@@ -191,7 +216,6 @@ class Simulation:
         n = self.steps_per_record
         bar = Progress("U", total=p.u_end, enabled=progress)
         bar.update(loop.rod_displacement)
-        status, message = "completed", ""
         try:
             with interrupt_on_sigterm():
                 while loop.rod_displacement < p.u_end:
@@ -206,12 +230,10 @@ class Simulation:
                     row = rec.record(loop)
                     drops.push(row[COLUMN["ratio"]])
                     if done < n or _runaway(row, stage["energy0"]):
-                        status = "blew-up"
-                        message = (f"blow-up (non-finite state or runaway energy) at step "
-                                   f"{loop.steps}, t = {loop.t:.6g}, U = "
-                                   f"{loop.rod_displacement:.6g} (dt = {self.dt:.3g}); the "
-                                   "record up to there is kept")
-                        break
+                        return "blew-up", (
+                            f"blow-up (non-finite state or runaway energy) at step "
+                            f"{loop.steps}, t = {loop.t:.6g}, U = {loop.rod_displacement:.6g} "
+                            f"(dt = {self.dt:.3g}); the record up to there is kept")
                     while pending and loop.rod_displacement >= pending[0]:
                         pending.pop(0)
                         rec.snapshot(loop)
@@ -220,22 +242,13 @@ class Simulation:
                     if checkpointer is not None:
                         checkpointer(self)
                     bar.update(loop.rod_displacement, f"F_T/F_N={row[COLUMN['ratio']]:.4f}")
-                if status == "completed" and checkpointer is not None:
+                if checkpointer is not None:
                     checkpointer.write(self)
         except KeyboardInterrupt:  # Ctrl-C or SIGTERM: keep the record
-            status, message = "interrupted", "interrupted (Ctrl-C or SIGTERM)"
+            return "interrupted", "interrupted (Ctrl-C or SIGTERM)"
         finally:
             bar.close()
-            tuner.restore()
-        wall_s = stage["wall_s"] + time.perf_counter() - self._wall_start
-        result = self._result(status, wall_s, drop)
-        if out is not None:
-            result.save(out)
-        if status == "blew-up":
-            raise SimulationError(message, result)
-        if status == "interrupted":
-            raise KeyboardInterrupt(message)
-        return result
+        return "completed", ""
 
     def _result(self, status, wall_s, drop) -> Result:
         series = self.recorder.series()
@@ -271,6 +284,16 @@ class Simulation:
         result = Result(summary=summary, series=series, interface=interface)
         summary.update(events.summary_entries(result, drop=drop))
         return result
+
+
+def slip_threshold(law, v_rod: float) -> float:
+    """Speed above which the recorder counts a node as slipping: the law's ``v_e`` (the
+    speed its regularised static friction reaches ``mu_S`` at) where it has a single one,
+    otherwise ``SLIP_OVER_VROD * v_rod``."""
+    v_e = getattr(law, "v_e", None)
+    if v_e is not None and np.ndim(v_e) == 0:
+        return float(v_e)
+    return SLIP_OVER_VROD * v_rod
 
 
 def _runaway(row, energy0: float) -> bool:

@@ -6,7 +6,7 @@ import pytest
 import laws
 from skfric import Geometry, Loading, Material
 from skfric.assembly import assemble
-from skfric.loop import ContactLoop, stable_dt
+from skfric.stepping import ContactLoop, stable_dt
 from skfric.mesh import build_mesh
 
 BAR_L = 8.0  # along y; cross-section 1 x 1

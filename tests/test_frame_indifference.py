@@ -1,6 +1,6 @@
 """Friction in the 3D contact kernel does not depend on the orientation of the x-y frame.
 
-The kernel the explicit loops run at the bottom nodes (``skfric.kernels.constrain``, here
+The kernel the explicit loops run at the bottom nodes (``skfric.stepping.constraints.constrain``, here
 through ``constrain_and_update``, which the CSR loop calls every step) must treat the
 tangential plane as isotropic: rotating the trial tangential velocity of a node by any angle
 rotates its new velocity and its traction by the same angle and leaves its slip speed
@@ -13,7 +13,7 @@ import pytest
 
 import laws
 import skfric
-from skfric import kernels
+from skfric.stepping import constraints
 from skfric.presets import VE_OVER_VROD
 
 from conftest import small_params
@@ -39,7 +39,7 @@ def interface_inputs(loop, rng):
     friction strength from 1/30 to 30 times what stops them in one step, a few nodes lifted
     off (no normal force)."""
     nb = loop.bottom_nodes.size
-    minv, _, bottom_dofs, _ = loop._layout
+    minv, _, bottom_dofs, _ = loop.kernel_arrays
     m = 1.0 / minv[bottom_dofs[:, 0]]
     mu_s = np.where(np.isfinite(loop.law.mu_static), loop.law.mu_static, 0.3)
     speed = 10.0 ** rng.uniform(-6, -2, nb)
@@ -56,7 +56,7 @@ def constrain(loop, w_xy, normal):
     tangential velocities ``w_xy`` and trial normal velocities that the normal forces
     ``normal`` stop (upward where zero); return the new tangential velocities, the
     tractions, the slip speeds and the normal forces."""
-    minv, _, bottom_dofs, rod_dofs = loop._layout
+    minv, _, bottom_dofs, rod_dofs = loop.kernel_arrays
     ndof = minv.size
     nb = bottom_dofs.shape[0]
     m = 1.0 / minv[bottom_dofs[:, 0]]
@@ -67,10 +67,10 @@ def constrain(loop, w_xy, normal):
     out_normal, speed = np.zeros(nb), np.zeros(nb)
     traction = np.zeros((nb, 2))
     state = loop.law.initial_state(nb)
-    kernels.constrain_and_update(
+    constraints.constrain_and_update(
         loop.dt, 0.0, minv, np.zeros(ndof), u, v, cv, v_new, bottom_dofs, loop.law.slip,
         loop.law_params, state, out_normal, traction, speed, rod_dofs, loop.rod_u0,
-        loop.v_rod, False, np.zeros(rod_dofs.size), np.zeros(kernels.N_ENERGY))
+        loop.v_rod, False, np.zeros(rod_dofs.size), np.zeros(constraints.N_ENERGY))
     v_xy = np.column_stack([v[bottom_dofs[:, 0]], v[bottom_dofs[:, 1]]])  # v = v_new now
     return v_xy, traction, speed, out_normal
 
@@ -89,7 +89,7 @@ def test_rotating_the_trial_velocity_rotates_velocity_and_traction(name, rng):
     component-wise law, a norm other than the Euclidean, swapped or mis-signed components).
     """
     loop = skfric.Simulation(small_params(LAWS[name], v_rod=V_ROD, operator="csr")).loop
-    minv, _, bottom_dofs, _ = loop._layout
+    minv, _, bottom_dofs, _ = loop.kernel_arrays
     m = 1.0 / minv[bottom_dofs[:, 0]]
     threshold = VE_OVER_VROD * V_ROD  # the recorder's slip threshold
     seen_stick = seen_slip = 0

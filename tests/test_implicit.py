@@ -1,4 +1,4 @@
-"""The implicit integrator (skfric.implicit) on tiny blocks (seconds)."""
+"""The implicit integrator (skfric.stepping.implicit) on tiny blocks (seconds)."""
 
 import re
 
@@ -9,7 +9,7 @@ import laws
 import skfric
 from skfric import Numerics, Simulation
 from skfric.checkpoint import Checkpointer
-from skfric.implicit import elastic_dt, implicit_simulation
+from skfric.stepping import ImplicitViscosityLoop, elastic_dt, make_loop
 from skfric.presets import preset
 
 from conftest import small_params
@@ -42,7 +42,9 @@ def test_condensed_relaxation_reaches_the_explicit_static_state():
     """
     frictionless = preset(L=0.2, W=0.2, dx=0.1, law=laws.ConstantFriction(0.0))
     explicit = skfric.Simulation(frictionless)
-    sim = implicit_simulation(frictionless, dt_factor=50, theta=1.0)
+    sim = Simulation(frictionless.replace(numerics__integrator="implicit",
+                                          numerics__dt_factor=50))
+    assert isinstance(sim.loop, ImplicitViscosityLoop)
     assert elastic_dt(sim.matrices) > 50 * sim.dt_stable  # the viscous limit is the binding one
     points = explicit.block.mesh.p.T
     u_ex = _without_rigid_slides(_relaxed(explicit.loop, 60.0), points)
@@ -116,3 +118,21 @@ def test_implicit_energy_budget_closes_to_round_off():
              - s["friction_dissipation"] - s["contact_dissipation"])
     error = (s["discrete_energy"] - s["discrete_energy"][0]) - (works - works[0])
     assert np.abs(error).max() < 1e-10 * np.abs(s["rod_work"]).max()
+
+
+def test_the_operator_recorded_is_the_one_that_ran():
+    """The implicit loop computes with the assembled matrices: its summary records
+    ``operator="csr"`` (the ``Numerics`` default names the stencil), and asking
+    :func:`make_loop` for the implicit loop on the stencil is refused naming both."""
+    params = _implicit(10, u_end=2e-4)
+    assert params.numerics.operator == "stencil"
+    sim = Simulation(params)
+    assert sim.loop.operator.name == "csr"
+    numerics = sim.run().summary["params"]["numerics"]
+    assert (numerics["integrator"], numerics["operator"]) == ("implicit", "csr")
+    explicit = Simulation(small_params(operator="stencil"))
+    assert explicit.loop.operator.name == "stencil"
+    assert explicit.params.numerics.operator == "stencil"
+    with pytest.raises(ValueError, match="integrator = 'implicit' cannot run with "
+                                         "operator = 'stencil'"):
+        make_loop(params, sim.block, sim.matrices, sim.f_ext, sim.dt)

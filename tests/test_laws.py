@@ -15,7 +15,8 @@ from scipy.integrate import solve_ivp
 import laws
 import skfric
 from laws import ConstantFriction, Coulomb, RateState, VelocityWeakening, otsuki2013
-from skfric import Material, kernels
+from skfric import Material
+from skfric.stepping import constraints, csr, stencil_kernels
 
 from conftest import small_params
 
@@ -495,7 +496,8 @@ def test_swapping_the_law_changes_only_the_law_argument():
         assert sim.loop.law_state.shape == (n_state, ref.block.bottom_nodes.size)
     # every step kernel that takes a slip kernel was compiled once, for all the laws
     # (found by signature, so that this holds whatever the loop's kernels are called)
-    loops = [f for f in vars(kernels).values() if hasattr(f, "signatures")
+    loops = [f for module in (constraints, csr, stencil_kernels) for f in vars(module).values()
+             if hasattr(f, "signatures")
              and any(laws.SLIP_KERNEL_TYPE in sig for sig in f.signatures)]
     assert loops
     for loop_kernel in loops:

@@ -87,8 +87,7 @@ def test_analysis_does_not_load_the_3d_kernels():
     assert out.returncode == 0, out.stderr
     loaded = set(out.stdout.split())
     assert "skfric.analysis" in loaded
-    heavy = {"skfric.kernels", "skfric.stencil", "skfric.loop", "skfric.implicit",
-             "skfric.simulation"}
+    heavy = {"skfric.stepping", "skfric.simulation"}
     assert not loaded & heavy
 
 

@@ -1,6 +1,6 @@
 """The stable step of the explicit 3D scheme is tight, and mu_M converges with the mesh.
 
-``skfric.loop.stable_dt`` bounds every mode by ``dt^2 w^2 + 2 c dt <= 4`` with the largest
+``skfric.stepping.stable_dt`` bounds every mode by ``dt^2 w^2 + 2 c dt <= 4`` with the largest
 ``w^2`` of ``M^-1 K`` and the largest ``c`` of ``M^-1 C``. With the default viscosities
 (``eta2 / eta1 = 1`` against ``lambda / (2 mu) = 1.06``) C is nearly proportional to K, so one
 mode nearly has both and the bound is nearly the true limit: 5 % above it the scheme must
@@ -17,10 +17,9 @@ import laws
 import skfric
 from skfric import Geometry, Loading, Material
 from skfric.assembly import assemble
-from skfric.loop import ContactLoop, stable_dt
+from skfric.stepping import ContactLoop, StencilOperator, build_stencil, stable_dt
 from skfric.mesh import build_mesh
 from skfric.record import COLUMN
-from skfric.stencil import build_stencil
 
 from conftest import small_params
 
@@ -63,12 +62,16 @@ def test_free_vibration_blows_up_just_above_dt_stable(operator, rng):
     matrices = assemble(block, material)
     dt = stable_dt(matrices)
     stencil = build_stencil(block, material) if operator == "stencil" else None
+
+    def operator_object():  # None: the CSR operator
+        return StencilOperator(stencil) if stencil is not None else None
     u0 = 1e-3 * rng.standard_normal(block.n_dofs)
     none = np.zeros(0, dtype=np.int64)
     growth = {}
     for factor, n_steps in ((1.05, 200), (0.95, N_STEPS)):
         loop = ContactLoop(matrices, np.zeros(block.n_dofs), none, none,
-                           laws.ConstantFriction(0.0), factor * dt, 1.0, stencil=stencil)
+                           laws.ConstantFriction(0.0), factor * dt, 1.0,
+                           operator=operator_object())
         loop.u[:] = u0
         growth[factor] = energy_growth(loop, n_steps, chunk=50)
     assert growth[1.05] > RUNAWAY
@@ -79,7 +82,7 @@ def loop_at(sim, dt):
     """A copy of ``sim``'s loop (its state, mid-run) stepping at ``dt``."""
     old = sim.loop
     loop = ContactLoop(sim.matrices, old.f_ext, old.bottom_nodes, old.rod_dofs, old.law, dt,
-                       old.v_rod, stencil=old.stencil)
+                       old.v_rod, operator=old.operator)
     for name in ("u", "v", "rod_u0", "law_state"):
         getattr(loop, name)[...] = getattr(old, name)
     loop.t = old.t

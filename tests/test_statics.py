@@ -8,7 +8,7 @@ import scipy.sparse.linalg as spla
 import laws
 from skfric import Geometry, Loading, Material
 from skfric.assembly import assemble
-from skfric.loop import ContactLoop, stable_dt
+from skfric.stepping import ContactLoop, stable_dt
 from skfric.mesh import build_mesh, pressure_load
 
 P, E, NU = 0.01, 1.0, 0.34

@@ -6,10 +6,8 @@ import pytest
 import skfric
 from skfric import Geometry, Loading, Material
 from skfric.assembly import assemble
-from skfric.kernels import csr_forces, stencil_forces
-from skfric.loop import _block_csr
 from skfric.mesh import build_mesh
-from skfric.stencil import build_stencil
+from skfric.stepping import CsrOperator, StencilOperator, build_stencil
 
 from conftest import small_params
 
@@ -29,10 +27,8 @@ def test_stencil_forces_equal_csr_forces(cells, rng):
     dt = 1e-3
     out_csr = [np.zeros(n) for _ in range(3)]
     out_st = [np.zeros(n) for _ in range(3)]
-    csr_forces(*_block_csr(mats), minv, f_ext, u, v, dt, *out_csr)
-    comps = np.zeros((5, 3, block.n_nodes))
-    stencil_forces(st.k_blocks, st.c_blocks, st.offsets, st.coupled, np.array(st.shape),
-                   st.order, comps, minv, f_ext, u, v, dt, *out_st)
+    CsrOperator(mats).forces(minv, f_ext, u, v, dt, *out_csr)
+    StencilOperator(st).forces(minv, f_ext, u, v, dt, *out_st)
     np.testing.assert_allclose(out_csr[0], mats.K @ u, rtol=0, atol=1e-12 * abs(mats.K).max())
     for a, b in zip(out_csr, out_st):
         scale = np.abs(a).max()

@@ -1,7 +1,7 @@
 """Runs do not depend on the numba thread count: 1 and 2 threads give the same bits.
 
 The parallel loops of the step kernels write disjoint entries and sum their partial works in
-a fixed chunk order (``skfric.kernels.N_CHUNKS``, the stencil's work items), so a run must
+a fixed chunk order (``skfric.stepping.constraints.N_CHUNKS``, the stencil's work items), so a run must
 not change by a single bit with the thread count. A reduction whose grouping follows the
 threads (a ``prange`` sum, per-thread partial sums) breaks that, and these tests see it.
 """

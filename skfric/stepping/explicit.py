@@ -1,67 +1,39 @@
-"""Time stepping of the block: the stable step, relaxation and driven loading.
+"""The explicit contact loop: the state of a run, relaxation and driven loading.
 
 :class:`ContactLoop` owns the state of a run (``u``, ``v``, ``t``, the law's state variables)
-and the arrays the numba step kernels of :mod:`skfric.kernels` work on. It knows nothing of
-recording, files or the command line.
+and steps it with its operator (:class:`~skfric.stepping.CsrOperator` or
+:class:`~skfric.stepping.StencilOperator`), whose numba kernel runs many steps per call. It
+knows nothing of recording, files or the command line.
 """
 
 from __future__ import annotations
 
 import time
+from typing import NamedTuple
 
 import numpy as np
-import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
 from laws import FrictionLaw
 
-from . import kernels
-from .assembly import Matrices
-from .stencil import Stencil
+from ..assembly import Matrices
+from .constraints import N_ENERGY
+from .csr import CsrOperator
+from .stencil import StencilOperator
 
 
-def _largest_eigenvalue(A: sp.csr_matrix, mass: np.ndarray) -> float:
-    """Largest eigenvalue of ``M^-1 A`` (A symmetric positive semi-definite, M diagonal)."""
-    s = 1.0 / np.sqrt(mass)
-    sym = sp.diags(s) @ A @ sp.diags(s)
-    if A.shape[0] < 200:
-        return float(np.linalg.eigvalsh(sym.toarray())[-1])
-    # a fixed start vector makes the step, and so a whole run, reproducible bit for bit
-    start = np.ones(A.shape[0])
-    return float(spla.eigsh(sym, k=1, which="LA", tol=1e-6, v0=start,
-                            return_eigenvectors=False)[0])
+class KernelArrays(NamedTuple):
+    """The loop's constant per-DOF arrays and DOF maps in its operator's kernel layout
+    (node-major for the CSR operator, component-major in the stencil's node order for the
+    stencil)."""
 
-
-def stable_dt(matrices: Matrices) -> float:
-    """Largest stable step of the explicit scheme, from ``M^-1 K`` and ``M^-1 C``.
-
-    A mode ``u'' + c u' + w^2 u = 0`` stepped by the scheme of :mod:`skfric.kernels` (damping
-    at the previous half step) is stable for ``dt^2 w^2 + 2 c dt <= 4``. Using the largest
-    ``w^2`` and ``c`` of the unconstrained block bounds every mode (contact and rod
-    constraints only lower the spectrum), so this is slightly conservative.
-
-    Returns
-    -------
-    float
-        ``(sqrt(c^2 + 4 w^2) - c) / w^2`` (or ``2 / c``, ``2 / w`` in the limits).
-    """
-    w2 = _largest_eigenvalue(matrices.K, matrices.mass)
-    inviscid = matrices.C.nnz == 0 or not np.any(matrices.C.data)
-    c = 0.0 if inviscid else _largest_eigenvalue(matrices.C, matrices.mass)
-    if w2 <= 0.0:
-        return 2.0 / c
-    return (np.sqrt(c * c + 4.0 * w2) - c) / w2
-
-
-def _block_csr(matrices: Matrices) -> tuple:
-    """K and C as 3x3-block CSR arrays on their shared pattern (one index per 9 values)."""
-    kb = sp.bsr_matrix(matrices.K, blocksize=(3, 3))
-    cb = sp.bsr_matrix(matrices.C, blocksize=(3, 3))
-    if not (np.array_equal(kb.indptr, cb.indptr) and np.array_equal(kb.indices, cb.indices)):
-        raise ValueError("K and C must share one block sparsity pattern")
-    return (kb.indptr.astype(np.uint32), kb.indices.astype(np.uint32),
-            np.ascontiguousarray(kb.data.reshape(-1, 9), dtype=float),
-            np.ascontiguousarray(cb.data.reshape(-1, 9), dtype=float))
+    #: Inverse lumped mass, (ndof,).
+    minv: np.ndarray
+    #: External force (the top pressure), (ndof,).
+    f_ext: np.ndarray
+    #: The x, y, z entries of each bottom node, (n_bottom, 3).
+    bottom_dofs: np.ndarray
+    #: The entries of the rod DOFs, (n_rod,).
+    rod_dofs: np.ndarray
 
 
 class ContactLoop:
@@ -79,9 +51,10 @@ class ContactLoop:
     law : laws.FrictionLaw
     dt : float
     v_rod : float
-    stencil : Stencil or None
-        The structured-grid operator of the box (faster, no stored matrix); None uses the
-        3x3-block CSR form of ``matrices``, which works for any mesh.
+    operator : CsrOperator, StencilOperator or None
+        How a step computes ``K u`` and ``C v``: the structured-grid stencil of the box
+        (faster, no stored matrix) or the 3x3-block CSR form of ``matrices`` (any mesh);
+        None makes the CSR one.
 
     Attributes
     ----------
@@ -95,46 +68,30 @@ class ContactLoop:
         Frictional force (x, y) on each bottom node at the last step.
     rod_force : ndarray, shape (n_rod,)
         Reaction of the rod at each rod DOF at the last step (sum = F_T).
-    energy : ndarray, shape (kernels.N_ENERGY,)
-        Accumulated works (see :mod:`skfric.kernels`).
+    energy : ndarray, shape (N_ENERGY,)
+        Accumulated works (indices in :mod:`skfric.stepping.constraints`).
+    operator : CsrOperator or StencilOperator
+    kernel_arrays : KernelArrays
+        ``minv``, ``f_ext`` and the bottom and rod DOFs in the operator's kernel layout.
     steps : int
         Steps taken since the rod started.
     """
 
     def __init__(self, matrices: Matrices, f_ext: np.ndarray, bottom_nodes: np.ndarray,
                  rod_dofs: np.ndarray, law: FrictionLaw, dt: float, v_rod: float,
-                 stencil: Stencil | None = None):
+                 operator: CsrOperator | StencilOperator | None = None):
         self.matrices = matrices
-        self.stencil = stencil
+        self.operator = CsrOperator(matrices) if operator is None else operator
         ndof = matrices.K.shape[0]
         self.minv = 1.0 / matrices.mass
         self.f_ext = np.ascontiguousarray(f_ext, dtype=float)
         self.bottom_nodes = np.ascontiguousarray(bottom_nodes, dtype=np.int64)
         self.rod_dofs = np.ascontiguousarray(rod_dofs, dtype=np.int64)
-        # x, y, z entries of each bottom node and the rod's entries in the kernel's layout
-        # of the per-DOF arrays (with them the inverse mass and the load in that layout)
-        dof = 3 * self.bottom_nodes[:, None] + np.arange(3)
-        if stencil is None:
-            self._operator = _block_csr(matrices)
-            self._layout = (self.minv, self.f_ext, dof, self.rod_dofs)
-        else:
-            st = stencil
-            n = ndof // 3
-            comps = np.zeros((5, 3, n))  # u, v, K u, C v, v_new: see kernels.advance_stencil
-            self._operator = (st.k_blocks, st.c_blocks, st.offsets, st.coupled,
-                              np.array(st.shape, np.int64), st.order, comps)
-            position = np.empty(n, dtype=np.int64)  # kernel-order index of each mesh node
-            position[st.order] = np.arange(n)
-
-            def component_major(node_dofs):
-                return (node_dofs % 3) * n + position[node_dofs // 3]
-
-            def reorder(values):
-                return np.ascontiguousarray(values.reshape(n, 3)[st.order].T).ravel()
-
-            self._layout = (reorder(self.minv), reorder(self.f_ext), component_major(dof),
-                            component_major(self.rod_dofs))
-        self._layout = tuple(np.ascontiguousarray(a) for a in self._layout)
+        op = self.operator
+        bottom_dofs = 3 * self.bottom_nodes[:, None] + np.arange(3)
+        self.kernel_arrays = KernelArrays(
+            op.kernel_values(self.minv), op.kernel_values(self.f_ext),
+            op.kernel_dofs(bottom_dofs), op.kernel_dofs(self.rod_dofs))
         self.law = law
         self.dt = float(dt)
         self.v_rod = float(v_rod)
@@ -150,7 +107,7 @@ class ContactLoop:
         self.traction = np.zeros((nb, 2))
         self.speed = np.zeros(nb)
         self.rod_force = np.zeros(self.rod_dofs.size)
-        self.energy = np.zeros(kernels.N_ENERGY)
+        self.energy = np.zeros(N_ENERGY)
         self._work = [np.zeros(ndof) for _ in range(3)]  # ku, cv, v_new
 
     def checkpoint_arrays(self) -> dict:
@@ -160,14 +117,8 @@ class ContactLoop:
 
     # ------------------------------------------------------------------ stepping
     def _advance(self, n_steps: int, t0: float, rod_on: bool) -> int:
-        ku, cv, v_new = self._work
-        minv, f_ext, bottom_dofs, rod_dofs = self._layout
-        step = kernels.advance_csr if self.stencil is None else kernels.advance_stencil
-        return step(
-            n_steps, self.dt, t0, *self._operator, minv, f_ext, self.u, self.v, ku, cv, v_new,
-            bottom_dofs, self.law.slip, self.law_params, self.law_state, self.normal,
-            self.traction, self.speed, rod_dofs, self.rod_u0, self.v_rod, rod_on,
-            self.rod_force, self.energy)
+        """``n_steps`` steps from time ``t0`` (rod driven if ``rod_on``); the steps done."""
+        return self.operator.advance(self, n_steps, t0, rod_on)
 
     def advance(self, n_steps: int) -> int:
         """Advance the loading stage by ``n_steps`` steps; return the steps done.

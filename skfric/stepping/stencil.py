@@ -11,6 +11,7 @@ Node numbering is scikit-fem's for ``MeshTet.init_tensor``: node ``(ix, iy, iz)`
 ``(iz * Nx + ix) * Ny + iy`` with ``N* = n* + 1`` nodes per axis. The kernel works in its own
 order, z slowest and the longer of x and y fastest, so that its SIMD runs of consecutive
 nodes are as long as they can be: node ``(iz * N_mid + i_mid) * N_fast + i_fast``.
+:class:`StencilOperator` steps with it (kernels in :mod:`skfric.stepping.stencil_kernels`).
 """
 
 from __future__ import annotations
@@ -20,9 +21,11 @@ import itertools
 
 import numpy as np
 
-from .assembly import assemble
-from .mesh import BlockMesh, build_mesh
-from .params import Geometry, Loading, Material
+from ..assembly import assemble
+from ..mesh import BlockMesh, build_mesh
+from ..params import Geometry, Loading, Material
+from . import stencil_kernels
+
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class Stencil:
@@ -112,3 +115,68 @@ def build_stencil(block: BlockMesh, material: Material) -> Stencil:
                    c_blocks=np.ascontiguousarray(blocks[1].reshape(27, 27, 9)),
                    offsets=offsets, coupled=np.ascontiguousarray(mask.reshape(27, 27)),
                    shape=(n_mid, n_fast, Nz), order=order, fast_axis=fast_axis)
+
+
+class StencilOperator:
+    """The stencil's ``K u`` and ``C v``, stepped in its component-major node order.
+
+    Parameters
+    ----------
+    stencil : Stencil
+
+    Attributes
+    ----------
+    stencil : Stencil
+    comps : ndarray, shape (5, 3, n_nodes)
+        Scratch of the step kernel: u, v, K u, C v and the trial velocity, component-major
+        in the stencil's node order (see :mod:`skfric.stepping.stencil_kernels`).
+    """
+
+    #: The ``Numerics.operator`` this operator implements.
+    name = "stencil"
+
+    def __init__(self, stencil: Stencil):
+        self.stencil = stencil
+        n = stencil.order.size
+        self.comps = np.zeros((5, 3, n))
+        self._shape = np.array(stencil.shape, np.int64)
+        self._position = np.empty(n, dtype=np.int64)  # kernel-order index of each mesh node
+        self._position[stencil.order] = np.arange(n)
+
+    def kernel_values(self, dofval: np.ndarray) -> np.ndarray:
+        """``dofval (ndof,)`` in the step kernel's layout: component-major, stencil order."""
+        n = self.stencil.order.size
+        return np.ascontiguousarray(dofval.reshape(n, 3)[self.stencil.order].T).ravel()
+
+    def kernel_dofs(self, dofs: np.ndarray) -> np.ndarray:
+        """The kernel-layout entries ``a * n_nodes + k`` of mesh DOFs ``dofs``."""
+        n = self.stencil.order.size
+        return np.ascontiguousarray((dofs % 3) * n + self._position[dofs // 3])
+
+    def forces(self, minv, f_ext, u, v, dt, ku, cv, v_new) -> None:
+        """``ku = K u``, ``cv = C v`` and the trial velocity ``v_new``, node-major in and out
+        (``minv``, ``f_ext`` node-major too)."""
+        st = self.stencil
+        stencil_kernels.stencil_forces(st.k_blocks, st.c_blocks, st.offsets, st.coupled,
+                                       self._shape, st.order, self.comps, minv, f_ext, u, v,
+                                       dt, ku, cv, v_new)
+
+    def step_forces(self, minv_c, f_ext_c, dt) -> None:
+        """The step kernel's forces on the state in :attr:`comps` as it stands
+        (``minv_c``, ``f_ext_c``: ``(3, n_nodes)`` in the kernel's layout)."""
+        st = self.stencil
+        stencil_kernels.stencil_step_forces(st.k_blocks, st.c_blocks, st.offsets, st.coupled,
+                                            self._shape, self.comps, minv_c, f_ext_c, dt)
+
+    def advance(self, loop, n_steps: int, t0: float, rod_on: bool) -> int:
+        """``n_steps`` explicit steps of ``loop`` (a :class:`~skfric.stepping.ContactLoop`
+        built on this operator); return the steps done."""
+        st = self.stencil
+        ku, cv, v_new = loop._work
+        k = loop.kernel_arrays
+        return stencil_kernels.advance_stencil(
+            n_steps, loop.dt, t0, st.k_blocks, st.c_blocks, st.offsets, st.coupled,
+            self._shape, st.order, self.comps, k.minv, k.f_ext, loop.u, loop.v, ku, cv, v_new,
+            k.bottom_dofs, loop.law.slip, loop.law_params, loop.law_state, loop.normal,
+            loop.traction, loop.speed, k.rod_dofs, loop.rod_u0, loop.v_rod, rod_on,
+            loop.rod_force, loop.energy)

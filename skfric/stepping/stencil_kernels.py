@@ -1,30 +1,9 @@
-"""numba kernels of the explicit contact loop.
+"""numba kernels of the structured-grid operator (:mod:`skfric.stepping.stencil`).
 
-One call of :func:`advance_csr` or :func:`advance_stencil` performs ``n_steps`` steps of the
-central-difference scheme (velocity at half steps, viscous force at the previous half step)::
-
-    v*        = v^{n-1/2} + dt M^-1 (f_ext - K u^n - C v^{n-1/2})
-    v^{n+1/2} = v* corrected by the rod, the normal contact and friction (per node, exact)
-    u^{n+1}   = u^n + dt v^{n+1/2}
-
-* Rod DOFs (y at the rod nodes) are driven to ``u = u0 + v_rod t``; their reaction is F_T.
-* A bottom node whose predicted ``u_z`` would become negative is projected onto ``u_z = 0``;
-  the projection force is its normal force ``N >= 0``. Otherwise it is free (lift-off).
-* Friction: the law's slip kernel solves the implicit balance for the new tangential speed
-  (see :mod:`laws.base`); the loop applies it along the trial velocity.
-
-The kernel also accumulates the work of every force with the mid-step velocity
-``(v^{n+1/2} + v^{n-1/2}) / 2``; with the discrete energy
-``E^{n+1/2} = 1/2 v M v + 1/2 u^{n+1} K u^n`` the budget then closes to round-off:
-``dE = W_rod + W_pressure + W_friction + W_contact - D_viscous``.
-
-The two step kernels differ in how they compute ``K u`` and ``C v``, and so in the layout
-of the per-DOF arrays they step: a 3x3-block CSR product (any mesh) on the node-major
-arrays, or the structured-grid stencil of :mod:`skfric.stencil` (the box, no stored matrix)
-on a component-major copy in the stencil's node order, in which runs of nodes are
-contiguous for SIMD loops. :func:`constrain` serves both through DOF maps. Each
-is compiled once for all friction laws (they arrive as first-class functions) and cached on
-disk by numba.
+The step runs on a component-major copy of the state in the stencil's node order
+(``comps``, shape ``(5, 3, n_nodes)``: u, v, K u, C v, trial velocity), in which runs of
+consecutive nodes are contiguous for SIMD loops; :func:`advance_stencil` copies the
+node-major state in at the start of a call and out at its end, not every step.
 """
 
 from __future__ import annotations
@@ -33,93 +12,12 @@ import numba
 import numpy as np
 from numba import types
 
-from laws import SLIP_KERNEL_TYPE
+from .constraints import (N_CHUNKS, STATE_ARGS, STEP_ARGS, _b1_2d, _f8_3d, _i8, _update_run,
+                          add_works, constrain)
 
-# The step kernels are non-parallel functions that call parallel ones. Loading them from
-# numba's cache links against the thread scheduler's symbols ("allocate_sched"), which exist
-# only once the threading layer is up, so start it before the eager compilations below.
-numba.np.ufunc.parallel._launch_threads()
-
-#: Indices of the energy accumulator.
-W_ROD, W_PRESSURE, D_VISCOUS, W_FRICTION, W_CONTACT = range(5)
-N_ENERGY = 5
-
-_f8 = types.float64[::1]
-_u4 = types.uint32[::1]
-_i8 = types.int64[::1]
-_f8_2d = types.float64[:, :]
-_f8_blocks = types.float64[:, ::1]
-_f8_3d = types.float64[:, :, ::1]
-_b1_2d = types.boolean[:, ::1]
-_i8_2d = types.int64[:, ::1]
-
-#: Arguments shared by both step kernels, after their operator arrays.
-_STATE_ARGS = (
-    _f8, _f8,  # inverse lumped mass, external force
-    _f8, _f8, _f8, _f8, _f8,  # u, v (updated), work arrays: ku, cv, v_new
-    _i8_2d, SLIP_KERNEL_TYPE, _f8_2d, _f8_2d,  # bottom DOFs (n, 3), slip kernel, law params, state
-    _f8, _f8_2d, _f8,  # out per bottom node: normal force, traction (n, 2), slip speed
-    _i8, _f8, types.float64, types.boolean, _f8,  # rod DOFs, rod u0, v_rod, rod on, rod force
-    _f8,  # energy accumulator (N_ENERGY,)
-)
-_STEP_ARGS = (types.int64, types.float64, types.float64)  # n_steps, dt, t0
-
-#: ``advance_csr``: 3x3-block CSR operator (indptr, indices, K blocks, C blocks).
-CSR_SIGNATURE = types.int64(*_STEP_ARGS, _u4, _u4, _f8_blocks, _f8_blocks, *_STATE_ARGS)
-
-#: ``advance_stencil``: structured-grid operator (see :mod:`skfric.stencil`).
-STENCIL_SIGNATURE = types.int64(*_STEP_ARGS, _f8_3d, _f8_3d, _i8, _b1_2d, _i8, _i8, _f8_3d,
-                                *_STATE_ARGS)
-
-#: ``constrain_and_update``: dt, t and the state arguments without ``ku``. Declared, so that
-#: a call from Python (as the implicit loop makes) converts the law's kernel to the
-#: first-class function type instead of compiling a second specialisation per law.
-CONSTRAIN_SIGNATURE = types.boolean(types.float64, types.float64, *_STATE_ARGS[:4],
-                                    *_STATE_ARGS[5:])
-
-
-@numba.njit(cache=True, inline="always")
-def _accumulate(kb, cb, u, v, j, k0, k1, k2, c0, c1, c2):
-    """Add ``kb @ u[j:j+3]`` to ``k*`` and ``cb @ v[j:j+3]`` to ``c*`` (3x3 blocks as 9 values,
-    row-major); return the six sums."""
-    u0, u1, u2 = u[j], u[j + 1], u[j + 2]
-    v0, v1, v2 = v[j], v[j + 1], v[j + 2]
-    return (k0 + kb[0] * u0 + kb[1] * u1 + kb[2] * u2,
-            k1 + kb[3] * u0 + kb[4] * u1 + kb[5] * u2,
-            k2 + kb[6] * u0 + kb[7] * u1 + kb[8] * u2,
-            c0 + cb[0] * v0 + cb[1] * v1 + cb[2] * v2,
-            c1 + cb[3] * v0 + cb[4] * v1 + cb[5] * v2,
-            c2 + cb[6] * v0 + cb[7] * v1 + cb[8] * v2)
-
-
-@numba.njit(cache=True, inline="always")
-def _store(node, k0, k1, k2, c0, c1, c2, minv, f_ext, v, dt, ku, cv, v_new):
-    """Store ``K u``, ``C v`` of a node and its trial velocity."""
-    i = 3 * node
-    ku[i], ku[i + 1], ku[i + 2] = k0, k1, k2
-    cv[i], cv[i + 1], cv[i + 2] = c0, c1, c2
-    v_new[i] = v[i] + dt * minv[i] * (f_ext[i] - k0 - c0)
-    v_new[i + 1] = v[i + 1] + dt * minv[i + 1] * (f_ext[i + 1] - k1 - c1)
-    v_new[i + 2] = v[i + 2] + dt * minv[i + 2] * (f_ext[i + 2] - k2 - c2)
-
-
-@numba.njit(cache=True, parallel=True)
-def csr_forces(indptr, indices, kblocks, cblocks, minv, f_ext, u, v, dt, ku, cv, v_new):
-    """``ku = K u``, ``cv = C v`` and the trial velocity, one node (3x3 block row) at a time.
-
-    K and C share one block pattern, so the indices are read once for both matrices.
-    """
-    for node in numba.prange(indptr.size - 1):
-        k0 = k1 = k2 = c0 = c1 = c2 = 0.0
-        for q in range(indptr[node], indptr[node + 1]):
-            k0, k1, k2, c0, c1, c2 = _accumulate(kblocks[q], cblocks[q], u, v, 3 * indices[q],
-                                                 k0, k1, k2, c0, c1, c2)
-        _store(node, k0, k1, k2, c0, c1, c2, minv, f_ext, v, dt, ku, cv, v_new)
-
-
-#: Fixed number of chunks of the all-DOF loops: the position update adds its partial sums of
-#: the works in chunk order, so the works do not depend on the thread count.
-N_CHUNKS = 64
+#: ``advance_stencil``: structured-grid operator (see :mod:`skfric.stepping.stencil`).
+STENCIL_SIGNATURE = types.int64(*STEP_ARGS, _f8_3d, _f8_3d, _i8, _b1_2d, _i8, _i8, _f8_3d,
+                                *STATE_ARGS)
 
 
 #: Parts each z-plane is split into (along the mid axis) for the threads of
@@ -301,22 +199,6 @@ def stencil_step_forces(k_blocks, c_blocks, offsets, coupled, shape, comps, minv
                 wa[j] = va[j] + dt * ma[j] * (fa[j] - ka[j] - ca[j])
 
 
-@numba.njit(cache=True, inline="always")
-def _update_run(dt, f_ext, cv, v_new, v, u, start, stop, works):
-    """``v = v_new``, ``u += dt v_new`` for entries ``start <= i < stop``; return ``works``
-    (pressure, viscous) plus their sums of ``vbar f_ext`` and ``vbar cv``, ``vbar`` the
-    mid-step velocity."""
-    w_pressure, d_viscous = works
-    for k in range(start, stop):
-        i = numba.uint64(k)
-        vbar = 0.5 * (v_new[i] + v[i])
-        w_pressure += vbar * f_ext[i]
-        d_viscous += vbar * cv[i]
-        v[i] = v_new[i]
-        u[i] += dt * v_new[i]
-    return w_pressure, d_viscous
-
-
 @numba.njit(cache=True, parallel=True)
 def update_stencil_positions(dt, shape, comps, f_ext, partial):
     """:func:`update_positions` on the stencil loop's component-major state (``comps[0]`` u,
@@ -348,111 +230,6 @@ def from_components(comps, order, u, v, ku, cv, v_new):
                 ku[i + a] = comps[2, a, k]
                 cv[i + a] = comps[3, a, k]
                 v_new[i + a] = comps[4, a, k]
-
-
-@numba.njit(parallel=True, cache=True)
-def update_positions(dt, f_ext, cv, v_new, v, u, partial):
-    """``v = v_new``, ``u += dt v_new``, and per chunk of DOFs the sums of
-    ``vbar f_ext`` and ``vbar cv`` (``vbar`` the mid-step velocity) into ``partial (2, N)``."""
-    n = u.size
-    n_chunks = partial.shape[1]
-    for c in numba.prange(n_chunks):
-        partial[0, c], partial[1, c] = _update_run(dt, f_ext, cv, v_new, v, u, c * n // n_chunks,
-                                                   (c + 1) * n // n_chunks, (0.0, 0.0))
-
-
-@numba.njit(cache=True)
-def constrain(dt, t, minv, u, v, v_new, bottom_dofs, slip, law_params, law_state, normal,
-              traction, speed, rod_dofs, rod_u0, v_rod, rod_on, rod_force, energy):
-    """Rod, contact and friction corrections of ``v_new`` and their works (serial: a few
-    hundred nodes).
-
-    The per-DOF arrays may be in any layout: ``bottom_dofs[b]`` gives the x, y, z entries of
-    bottom node ``b`` and ``rod_dofs`` the rod's entries in it (node-major for the CSR loop,
-    component-major for the stencil loop).
-    """
-    # Rigid rod: prescribed y-displacement at the rod nodes.
-    if rod_on:
-        for r in range(rod_dofs.size):
-            d = rod_dofs[r]
-            vr = (rod_u0[r] + v_rod * (t + dt) - u[d]) / dt
-            force = (vr - v_new[d]) / (dt * minv[d])
-            rod_force[r] = force
-            energy[W_ROD] += dt * 0.5 * (vr + v[d]) * force
-            v_new[d] = vr
-    # Bottom: unilateral normal contact, then friction through the law.
-    for b in range(bottom_dofs.shape[0]):
-        dx, dy, dz = bottom_dofs[b, 0], bottom_dofs[b, 1], bottom_dofs[b, 2]
-        m = 1.0 / minv[dx]
-        vz_trial = v_new[dz]
-        vz = vz_trial
-        n_force = 0.0
-        if u[dz] + dt * vz_trial < 0.0:
-            vz = -u[dz] / dt
-            n_force = m * (vz - vz_trial) / dt
-        v_new[dz] = vz
-        wx = v_new[dx]
-        wy = v_new[dy]
-        w = np.sqrt(wx * wx + wy * wy)
-        s, mu = slip(w, dt * n_force / m, dt, law_params, b, law_state)
-        scale = s / w if w > 0.0 else 0.0
-        vx = wx * scale
-        vy = wy * scale
-        tx = m * (vx - wx) / dt
-        ty = m * (vy - wy) / dt
-        v_new[dx] = vx
-        v_new[dy] = vy
-        normal[b] = n_force
-        traction[b, 0] = tx
-        traction[b, 1] = ty
-        speed[b] = s
-        energy[W_FRICTION] += 0.5 * dt * ((vx + v[dx]) * tx + (vy + v[dy]) * ty)
-        energy[W_CONTACT] += 0.5 * dt * (vz + v[dz]) * n_force
-
-
-@numba.njit(cache=True)
-def add_works(dt, partial, energy):
-    """Add the per-chunk sums of :func:`update_positions` (or
-    :func:`update_stencil_positions`) to the works, in chunk order; False if non-finite."""
-    w_pressure = 0.0
-    d_viscous = 0.0
-    for c in range(partial.shape[1]):
-        w_pressure += partial[0, c]
-        d_viscous += partial[1, c]
-    energy[W_PRESSURE] += dt * w_pressure
-    energy[D_VISCOUS] += dt * d_viscous
-    return np.isfinite(d_viscous)
-
-
-@numba.njit(CONSTRAIN_SIGNATURE, cache=True)
-def constrain_and_update(dt, t, minv, f_ext, u, v, cv, v_new, bottom_dofs, slip, law_params,
-                         law_state, normal, traction, speed, rod_dofs, rod_u0, v_rod, rod_on,
-                         rod_force, energy):
-    """:func:`constrain`, then the works of pressure and viscosity and the ``u, v`` update of
-    all DOFs (:func:`update_positions`). Returns False when the state became non-finite."""
-    constrain(dt, t, minv, u, v, v_new, bottom_dofs, slip, law_params, law_state, normal,
-              traction, speed, rod_dofs, rod_u0, v_rod, rod_on, rod_force, energy)
-    partial = np.empty((2, N_CHUNKS))
-    update_positions(dt, f_ext, cv, v_new, v, u, partial)
-    return add_works(dt, partial, energy)
-
-
-@numba.njit(CSR_SIGNATURE, cache=True)
-def advance_csr(n_steps, dt, t0, indptr, indices, kblocks, cblocks, minv, f_ext, u, v, ku, cv,
-                v_new, bottom_dofs, slip, law_params, law_state, normal, traction, speed,
-                rod_dofs, rod_u0, v_rod, rod_on, rod_force, energy):
-    """Advance ``n_steps`` steps in place with the CSR operator; return the steps done.
-
-    Stops early (returning the step count so far) when the state becomes non-finite.
-    """
-    for step in range(n_steps):
-        csr_forces(indptr, indices, kblocks, cblocks, minv, f_ext, u, v, dt, ku, cv, v_new)
-        if not constrain_and_update(dt, t0 + step * dt, minv, f_ext, u, v, cv, v_new,
-                                    bottom_dofs, slip, law_params, law_state, normal,
-                                    traction, speed, rod_dofs, rod_u0, v_rod, rod_on,
-                                    rod_force, energy):
-            return step + 1
-    return n_steps
 
 
 @numba.njit(STENCIL_SIGNATURE, cache=True)

@@ -1,0 +1,35 @@
+"""The stepping layer: the loop the numerics name, its layouts, the recorder's threshold."""
+
+import numpy as np
+import pytest
+
+import laws
+from skfric import Simulation
+from skfric.simulation import SLIP_OVER_VROD, slip_threshold
+from skfric.stepping import ContactLoop, CsrOperator, StencilOperator
+
+from conftest import small_params
+
+
+@pytest.mark.parametrize("operator", ["stencil", "csr"])
+def test_chunks_of_steps_give_the_same_bits(operator):
+    """40 steps in one kernel call or in four give bit-equal states: the stencil's copy into
+    its component-major order and back, done once per call, is exact. Catches a layout
+    round trip that loses or moves a value (a wrong DOF map of the bottom or rod nodes)."""
+    sim = Simulation(small_params(operator=operator))
+    loop = sim.loop
+    assert loop.operator.name == operator
+    assert isinstance(loop.operator, {"stencil": StencilOperator, "csr": CsrOperator}[operator])
+    twin = ContactLoop(sim.matrices, sim.f_ext, loop.bottom_nodes, loop.rod_dofs, loop.law,
+                       loop.dt, loop.v_rod, operator=type(loop.operator)(
+                           loop.operator.stencil if operator == "stencil" else sim.matrices))
+    for lp in (loop, twin):  # under the load, the rod free: a moving, loaded state
+        lp._advance(200, 0.0, False)
+    assert np.array_equal(loop.u, twin.u)
+    # rod free, so that the time of a step (t0 + k dt, which depends on the chunks) is unused
+    loop._advance(40, 0.0, False)
+    for _ in range(4):
+        twin._advance(10, 0.0, False)
+    for name in ("u", "v", "normal", "traction", "speed", "law_state", "energy"):
+        assert np.array_equal(getattr(loop, name), getattr(twin, name)), name
+    assert np.abs(loop.traction).sum() > 0
