@@ -78,15 +78,17 @@ def interface_pgs(dt, rod_on, n_bottom, n_rod, u_b, free_b, G, g_diag, slip, law
 
     Interface DOFs are ``3 n_bottom`` bottom DOFs (x, y, z of each bottom node) followed by
     ``n_rod`` rod DOFs. Their velocities are ``v = free_b + G p`` with the exact condensed
-    compliance ``G = ((M + dt C)^-1)_BB`` of the interface (dense, velocity per
-    impulse), and ``p`` the impulses (force x dt). Each sweep solves node by node: the rod DOF to its prescribed
-    velocity, the normal DOF by the unilateral rule, then the tangential pair through the
+    compliance ``G = ((M + dt C)^-1)_BB`` of the interface (dense, velocity per impulse),
+    and ``p`` the impulses (force x dt). Each sweep solves node by node: the rod DOF to its
+    prescribed velocity, the normal DOF by the unilateral rule, then the tangential pair through the
     law's slip kernel with the self-compliance ``g_t = (G_xx + G_yy) / 2`` (the fixed point
     satisfies the law exactly with the true velocities; ``g_t`` only sets the convergence).
     The law state is reset to ``state0`` before each kernel call, so the state kept is that
     of the last sweep.
 
     ``G`` is symmetric, so its rows (contiguous) stand for its columns in the updates.
+    The sweep is one loop over the rod and bottom nodes on purpose: each node's update
+    reads the velocities the previous one left, so the pieces would share all the arrays.
 
     Parameters
     ----------

@@ -35,8 +35,9 @@ class Stencil:
     ----------
     k_blocks, c_blocks : ndarray, shape (27, 27, 9)
         ``[node type, neighbour offset]`` 3x3 blocks (row-major, components x, y, z); zero
-        where the neighbour does not exist or shares no tetrahedron with the node. The type is ``tz * 9 + t_mid * 3 + t_fast`` with
-        ``t* = 0`` (low end), 1 (inside), 2 (high end).
+        where the neighbour does not exist or shares no tetrahedron with the node. The type
+        is ``tz * 9 + t_mid * 3 + t_fast`` with ``t* = 0`` (low end), 1 (inside), 2 (high
+        end).
     offsets : ndarray, shape (27,), int64
         Kernel-order offset of each neighbour, ``oz * N_mid * N_fast + o_mid * N_fast +
         o_fast`` with ``o* in (-1, 0, 1)``; index ``(oz + 1) * 9 + (o_mid + 1) * 3 +
