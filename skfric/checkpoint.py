@@ -3,7 +3,7 @@
 A checkpoint is one ``.npz`` file (uncompressed: it is written often and read rarely) in the
 run's ``checkpoints/`` folder, named by the step count. It holds
 
-* the state of the :class:`skfric.loop.ContactLoop` (``u``, ``v``, the contact and friction
+* the state of the :class:`skfric.stepping.ContactLoop` (``u``, ``v``, the contact and friction
   arrays, the law's state variables, the energy accumulators, the work arrays, ``t`` and the
   step count),
 * the recorder (every time-series row and every interface snapshot so far),

@@ -27,7 +27,7 @@ def interface_fields(loop, bottom_area: np.ndarray, bottom_nodes: np.ndarray,
 
     Parameters
     ----------
-    loop : skfric.loop.ContactLoop
+    loop : skfric.stepping.ContactLoop
         Or any object with ``u``, ``v`` (ndof,), ``normal``, ``speed`` (n_bottom,) and
         ``traction`` (n_bottom, 2) in force units.
     bottom_area : ndarray, shape (n_bottom,)

@@ -232,7 +232,7 @@ class Numerics:
         ``"explicit"`` (the default): central differences at ``dt <= dt_stable``, which the
         viscosity sets (``~0.056 dx^2``). ``"implicit"``: the damping taken implicitly
         (backward Euler) and the rod, contact and friction impulses solved on the exactly
-        condensed interface (:class:`skfric.implicit.ImplicitViscosityLoop`), at
+        condensed interface (:class:`skfric.stepping.ImplicitViscosityLoop`), at
         ``dt = dt_factor * dt_stable``. Its error depends on the case and the step (0.1 %
         at 300x on the default case, but 13 % at 300x on a 0.5 x 0.5 block, docs:
         "Performance"): check a result by halving ``dt_factor``.

@@ -1,15 +1,15 @@
 """Recording a run: time series, interface snapshots and the stick-slip peaks.
 
-The recorder reads a :class:`skfric.loop.ContactLoop` between kernel calls; it never steps.
+The recorder reads a :class:`skfric.stepping.ContactLoop` between kernel calls; it never steps.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from . import kernels
 from .interface import interface_fields, snapshot_fields
 from .params import real
+from .stepping import constraints as kernels
 
 #: Time-series columns, in order.
 SERIES = (

@@ -129,7 +129,7 @@ def interface_fields(block, loop, slip_threshold: float) -> dict[str, np.ndarray
     Parameters
     ----------
     block : skfric.mesh.BlockMesh
-    loop : skfric.loop.ContactLoop
+    loop : skfric.stepping.ContactLoop
         Or any object with ``u``, ``v`` (ndof,), ``normal``, ``speed`` (n_bottom,) and
         ``traction`` (n_bottom, 2).
     slip_threshold : float

@@ -16,8 +16,7 @@ ROOT = Path(__file__).resolve().parent.parent
 PACKAGE = ROOT / "skfric"
 
 #: Modules that make up the 3D stepping code (``skfric.stepping`` and all below it too).
-KERNEL_MODULES = ("skfric.kernels", "skfric.loop", "skfric.stencil", "skfric.implicit",
-                  "skfric.simulation", "skfric.stepping")
+KERNEL_MODULES = ("skfric.simulation", "skfric.stepping")
 
 
 def _module_name(path: Path, root: Path) -> str:

@@ -88,8 +88,7 @@ def test_analysis_does_not_load_the_3d_kernels():
     assert out.returncode == 0, out.stderr
     loaded = set(out.stdout.split())
     assert "skfric.analysis" in loaded
-    heavy = {"skfric.kernels", "skfric.stencil", "skfric.loop", "skfric.implicit",
-             "skfric.simulation", "skfric.cli"}
+    heavy = {"skfric.stepping", "skfric.simulation", "skfric.cli"}
     assert not loaded & heavy
 
 

@@ -22,7 +22,7 @@ otsuki2013    ``L``      ``E1``  ``eta_t``   ``2E2/H``, ``eta1/H``  through ``k_
 
 (main text eqs. 2-3 and 9-10; Supplementary Note 3 for the 2013 model, whose pressure is
 ``p = 2 P_ext y / L``). Time stepping is the 3D loop's central-difference scheme (velocity at
-half steps, viscous force at the previous half step, see :mod:`skfric.kernels`), and friction
+half steps, viscous force at the previous half step, see :mod:`skfric.stepping`), and friction
 is the same per-node implicit update: the law's slip kernel gets ``w = |v_trial|`` and
 ``a = dt N_i / m_i`` and returns the new speed, whose sign is that of the trial velocity.
 
