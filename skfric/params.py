@@ -28,6 +28,10 @@ OPERATORS = ("csr", "stencil")
 #: Time integrators (see :class:`Numerics`).
 INTEGRATORS = ("explicit", "implicit")
 
+#: The operators each integrator runs with, its default first. The implicit loop solves with
+#: the assembled matrices, so it computes its explicit part with them too.
+OPERATORS_OF = {"explicit": ("stencil", "csr"), "implicit": ("csr",)}
+
 #: Largest ``Numerics.dt_factor`` accepted (300 was measured within 0.1 % on the default case).
 MAX_DT_FACTOR = 1000.0
 
@@ -223,11 +227,13 @@ class Numerics:
         Relaxation ends when the largest nodal speed is below ``relax_v_tol * v_rod``.
     relax_t_max : float
         Longest relaxation (time units); reaching it without rest is an error.
-    operator : {"stencil", "csr"}
-        How the step computes ``K u + C v``: the structured-grid stencil (the default: no
-        stored matrix, SIMD loops, the faster one as measured by ``skfric bench``) or the
-        3x3-block CSR product of the assembled matrices (any mesh; same forces to
-        round-off).
+    operator : {None, "stencil", "csr"}
+        How the step computes ``K u + C v``: the structured-grid stencil (no stored matrix,
+        SIMD loops, the faster one as measured by ``skfric bench``) or the 3x3-block CSR
+        product of the assembled matrices (any mesh; same forces to round-off). None (the
+        default) takes the integrator's own: ``"stencil"`` for the explicit one, ``"csr"``
+        (its only one, :data:`OPERATORS_OF`) for the implicit one; a run records the
+        operator that ran.
     integrator : {"explicit", "implicit"}
         ``"explicit"`` (the default): central differences at ``dt <= dt_stable``, which the
         viscosity sets (``~0.056 dx^2``). ``"implicit"``: the damping taken implicitly
@@ -246,7 +252,7 @@ class Numerics:
     record_du: float | None = None
     relax_v_tol: float = 0.1
     relax_t_max: float = 500.0
-    operator: str = "stencil"
+    operator: str | None = None
     integrator: str = "explicit"
     dt_factor: float | None = None
 
@@ -258,11 +264,15 @@ class Numerics:
             _store(self, record_du=_positive("record_du", self.record_du))
         _store(self, relax_v_tol=_positive("relax_v_tol", self.relax_v_tol),
                relax_t_max=_positive("relax_t_max", self.relax_t_max))
-        if self.operator not in OPERATORS:
+        if self.operator is not None and self.operator not in OPERATORS:
             raise ValueError(f"operator = {self.operator!r} is not one of {', '.join(OPERATORS)}")
         if self.integrator not in INTEGRATORS:
             raise ValueError(f"integrator = {self.integrator!r} is not one of "
                              f"{', '.join(INTEGRATORS)}")
+        if self.operator is not None and self.operator not in OPERATORS_OF[self.integrator]:
+            raise ValueError(f"integrator = {self.integrator!r} cannot run with operator = "
+                             f"{self.operator!r} (its operators: "
+                             f"{', '.join(OPERATORS_OF[self.integrator])})")
         if self.integrator == "implicit":
             f = self.dt_factor
             if not (_is_real(f) and 1.0 < f <= MAX_DT_FACTOR):

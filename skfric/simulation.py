@@ -13,12 +13,12 @@ import numpy as np
 
 from .assembly import assemble
 from .mesh import build_mesh, pressure_load
-from .params import SimulationParams
+from .params import OPERATORS_OF, SimulationParams
 from .progress import Progress
 from . import checkpoint, events
 from .record import COLUMN, DropTracker, Recorder, peaks_before_drops
 from .results import Result, versions
-from .stepping import make_loop, operator_for, stable_dt
+from .stepping import make_loop, stable_dt
 from .threads import ThreadTuner
 
 #: Slip threshold of the recorder for a law without a regularisation speed ``v_e``, as a
@@ -50,9 +50,8 @@ class Simulation:
 
     def __init__(self, params: SimulationParams):
         num = params.numerics
-        operator = operator_for(num.integrator, num.operator)
-        if operator != num.operator:  # record the operator that runs
-            params = params.replace(numerics__operator=operator)
+        if num.operator is None:  # record the operator that runs: the integrator's own
+            params = params.replace(numerics__operator=OPERATORS_OF[num.integrator][0])
         self.params = params
         t0 = time.perf_counter()
         self.block = build_mesh(params.geometry, params.loading)

@@ -9,7 +9,7 @@ import laws
 import skfric
 from skfric import Numerics, Simulation
 from skfric.checkpoint import Checkpointer
-from skfric.stepping import ImplicitViscosityLoop, elastic_dt, make_loop
+from skfric.stepping import ImplicitViscosityLoop, elastic_dt
 from skfric.presets import preset
 
 from conftest import small_params
@@ -121,18 +121,19 @@ def test_implicit_energy_budget_closes_to_round_off():
 
 
 def test_the_operator_recorded_is_the_one_that_ran():
-    """The implicit loop computes with the assembled matrices: its summary records
-    ``operator="csr"`` (the ``Numerics`` default names the stencil), and asking
-    :func:`make_loop` for the implicit loop on the stencil is refused naming both."""
+    """Catches a summary that names an operator that did not run: the implicit loop
+    computes with the assembled matrices, so its summary records ``operator="csr"`` (the
+    ``Numerics`` default None stands for each integrator's own), the explicit default is
+    the stencil, and asking for the implicit loop on the stencil is refused naming both."""
     params = _implicit(10, u_end=2e-4)
-    assert params.numerics.operator == "stencil"
+    assert params.numerics.operator is None
     sim = Simulation(params)
     assert sim.loop.operator.name == "csr"
     numerics = sim.run().summary["params"]["numerics"]
     assert (numerics["integrator"], numerics["operator"]) == ("implicit", "csr")
-    explicit = Simulation(small_params(operator="stencil"))
+    explicit = Simulation(small_params())
     assert explicit.loop.operator.name == "stencil"
     assert explicit.params.numerics.operator == "stencil"
     with pytest.raises(ValueError, match="integrator = 'implicit' cannot run with "
                                          "operator = 'stencil'"):
-        make_loop(params, sim.block, sim.matrices, sim.f_ext, sim.dt)
+        Numerics(integrator="implicit", dt_factor=10, operator="stencil")

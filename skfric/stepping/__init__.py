@@ -34,11 +34,11 @@ numba.np.ufunc.parallel._launch_threads()
 from .constraints import N_ENERGY  # noqa: E402
 from .csr import CsrOperator  # noqa: E402
 from .explicit import ContactLoop, KernelArrays  # noqa: E402
-from .factory import make_loop, operator_for  # noqa: E402
+from .factory import make_loop  # noqa: E402
 from .implicit import ImplicitViscosityLoop  # noqa: E402
 from .stable import elastic_dt, stable_dt  # noqa: E402
 from .stencil import Stencil, StencilOperator, build_stencil  # noqa: E402
 
 __all__ = ["ContactLoop", "CsrOperator", "ImplicitViscosityLoop", "KernelArrays", "N_ENERGY",
            "Stencil", "StencilOperator", "build_stencil", "elastic_dt", "make_loop",
-           "operator_for", "stable_dt"]
+           "stable_dt"]
