@@ -57,17 +57,10 @@ def memory_bandwidth(n_bytes: int = 1 << 28, repeats: int = 5) -> float:
     return 2 * src.nbytes / t
 
 
-def _case(dx: float, threads: tuple[int, ...], repeats: int, bandwidth: float) -> dict:
-    params = preset(L=1.0, W=1.0, H=1.0, dx=dx)
-    block = build_mesh(params.geometry, params.loading)
-    t0 = time.perf_counter()
-    mats = assemble(block, params.material)
-    assembly_s = time.perf_counter() - t0
+def _loops(params, block, mats, f_ext, dt) -> dict:
+    """The timed loops (CSR, stencil, stencil without contact) in a loaded state."""
     stencil = build_stencil(block, params.material)
-    dt = 0.9 * stable_dt(mats)
-    f_ext = pressure_load(block, params.loading.p_ext)
     rod = block.dofs(block.rod_nodes, 1)
-    ndof = block.n_dofs
     loops = {name: ContactLoop(mats, f_ext, bottom, rod, params.law, dt,
                                params.loading.v_rod, operator=op)
              for name, op, bottom in (
@@ -78,6 +71,19 @@ def _case(dx: float, threads: tuple[int, ...], repeats: int, bandwidth: float) -
         loops[name].relax(v_tol=1.0, t_max=1.0)
     floating = loops["stencil, no contact"]  # same state; it cannot relax without contact
     floating.u[:], floating.v[:] = loops["stencil"].u, loops["stencil"].v
+    return loops
+
+
+def _case(dx: float, threads: tuple[int, ...], repeats: int, bandwidth: float) -> dict:
+    params = preset(L=1.0, W=1.0, H=1.0, dx=dx)
+    block = build_mesh(params.geometry, params.loading)
+    t0 = time.perf_counter()
+    mats = assemble(block, params.material)
+    assembly_s = time.perf_counter() - t0
+    dt = 0.9 * stable_dt(mats)
+    f_ext = pressure_load(block, params.loading.p_ext)
+    ndof = block.n_dofs
+    loops = _loops(params, block, mats, f_ext, dt)
 
     K, C, minv = mats.K, mats.C, 1.0 / mats.mass
     u = loops["csr"].u.copy()

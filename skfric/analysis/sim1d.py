@@ -92,6 +92,11 @@ def advance_1d(n_steps, stride, dt, t0, mass, k_el, c_el, k_gnd, c_gnd, normal,
     """Advance ``n_steps`` steps in place, one record row per ``stride`` steps.
 
     Returns the number of steps done (fewer if a velocity became non-finite).
+
+    One function for the whole step on purpose: the per-step extremes of the records
+    (largest ratio, areas, speeds between two rows) are accumulated in local variables
+    inside the time loop, which a split into separately compiled pieces would have to pass
+    back and forth every step.
     """
     n = u.size
     row = 0
