@@ -78,7 +78,7 @@ class VariantImplicitLoop(ImplicitViscosityLoop):
     def _advance(self, n_steps, t0, rod_on):
         if self.interface == "condensed":
             return super()._advance(n_steps, t0, rod_on)
-        ku, cv, v_new = self._work
+        ku, cv, v_new = self.work
         k = self.kernel_arrays  # node-major: the CSR operator's layout
         mass, minv, dt = self.matrices.mass, self.minv, self.dt
         for step in range(n_steps):

@@ -92,7 +92,7 @@ def save(folder, sim, stage: dict) -> Path:
     """
     loop, rec = sim.loop, sim.recorder
     arrays = {f"loop_{name}": np.asarray(getattr(loop, name)) for name in LOOP_ARRAYS}
-    for k, work in enumerate(loop._work):
+    for k, work in enumerate(loop.work):
         arrays[f"work_{k}"] = work
     for name, data in loop.checkpoint_arrays().items():
         arrays[f"extra_{name}"] = data
@@ -221,7 +221,7 @@ def restore(sim, data: dict) -> dict:
     loop, rec = sim.loop, sim.recorder
     for name in LOOP_ARRAYS:
         getattr(loop, name)[...] = data[f"loop_{name}"]
-    for k, work in enumerate(loop._work):
+    for k, work in enumerate(loop.work):
         work[:] = data[f"work_{k}"]
     for name, array in loop.checkpoint_arrays().items():
         array[...] = data[f"extra_{name}"]

@@ -123,7 +123,7 @@ class CsrOperator:
     def advance(self, loop, n_steps: int, t0: float, rod_on: bool) -> int:
         """``n_steps`` explicit steps of ``loop`` (a :class:`~skfric.stepping.ContactLoop`
         built on this operator); return the steps done."""
-        ku, cv, v_new = loop._work
+        ku, cv, v_new = loop.work
         k = loop.kernel_arrays
         return advance_csr(
             n_steps, loop.dt, t0, self.indptr, self.indices, self.k_blocks, self.c_blocks,

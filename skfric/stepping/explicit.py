@@ -108,7 +108,7 @@ class ContactLoop:
         self.speed = np.zeros(nb)
         self.rod_force = np.zeros(self.rod_dofs.size)
         self.energy = np.zeros(N_ENERGY)
-        self._work = [np.zeros(ndof) for _ in range(3)]  # ku, cv, v_new
+        self.work = [np.zeros(ndof) for _ in range(3)]  # ku, cv, v_new
 
     def checkpoint_arrays(self) -> dict:
         """State beyond the attributes above that a checkpoint must keep (name -> array,
@@ -192,5 +192,5 @@ class ContactLoop:
 
     def discrete_energy(self) -> float:
         """``1/2 v M v + 1/2 u^{n+1} K u^n``: the energy the scheme's work budget closes on."""
-        ku = self._work[0]
+        ku = self.work[0]
         return self.kinetic_energy() + 0.5 * float(self.u @ ku)

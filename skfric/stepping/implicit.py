@@ -267,7 +267,7 @@ class ImplicitViscosityLoop(ContactLoop):
         return {"pgs_impulse": self._p}
 
     def _advance(self, n_steps: int, t0: float, rod_on: bool) -> int:
-        ku, cv, v_new = self._work
+        ku, cv, v_new = self.work
         mass, minv, dt = self.matrices.mass, self.minv, self.dt
         I, B = self.i_dofs, self.b_dofs
         for step in range(n_steps):

@@ -173,7 +173,7 @@ class StencilOperator:
         """``n_steps`` explicit steps of ``loop`` (a :class:`~skfric.stepping.ContactLoop`
         built on this operator); return the steps done."""
         st = self.stencil
-        ku, cv, v_new = loop._work
+        ku, cv, v_new = loop.work
         k = loop.kernel_arrays
         return stencil_kernels.advance_stencil(
             n_steps, loop.dt, t0, st.k_blocks, st.c_blocks, st.offsets, st.coupled,
