@@ -287,10 +287,11 @@ class Simulation:
 
 def slip_threshold(law, v_rod: float) -> float:
     """Speed above which the recorder counts a node as slipping: the law's ``v_e`` (the
-    speed its regularised static friction reaches ``mu_S`` at) where it has a single one,
-    otherwise ``SLIP_OVER_VROD * v_rod``."""
+    speed its regularised static friction reaches ``mu_S`` at) where it has a single
+    positive one, otherwise (no ``v_e``, per-node values, or exact static friction with
+    ``v_e = 0``) ``SLIP_OVER_VROD * v_rod``."""
     v_e = getattr(law, "v_e", None)
-    if v_e is not None and np.ndim(v_e) == 0:
+    if v_e is not None and np.ndim(v_e) == 0 and float(v_e) > 0.0:
         return float(v_e)
     return SLIP_OVER_VROD * v_rod
 

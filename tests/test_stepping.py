@@ -33,3 +33,16 @@ def test_chunks_of_steps_give_the_same_bits(operator):
     for name in ("u", "v", "normal", "traction", "speed", "law_state", "energy"):
         assert np.array_equal(getattr(loop, name), getattr(twin, name)), name
     assert np.abs(loop.traction).sum() > 0
+
+
+def test_the_recorders_slip_threshold_comes_from_the_law():
+    """Catches a slip threshold taken from a preset constant: a law's own positive ``v_e``
+    is what "slipping" means; without one (Coulomb, exact static friction ``v_e = 0``,
+    per-node values) it is ``SLIP_OVER_VROD * v_rod``."""
+    import laws
+    v_rod = 2e-5
+    assert slip_threshold(laws.VelocityWeakening(v_e=3e-7), v_rod) == 3e-7
+    fallback = SLIP_OVER_VROD * v_rod
+    assert slip_threshold(laws.Coulomb(), v_rod) == fallback
+    assert slip_threshold(laws.VelocityWeakening(v_e=0.0), v_rod) == fallback
+    assert slip_threshold(laws.VelocityWeakening(v_e=[1e-7, 2e-7]), v_rod) == fallback
