@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import laws
 
 from .. import presets
@@ -20,11 +22,12 @@ def law_text(law) -> str:
 
 
 def _stored_values(stored) -> dict:
-    """The checkpoint's value of every setting that is a plain number or name."""
-    g, load, num = stored.geometry, stored.loading, stored.numerics
-    return {"L": g.L, "W": g.W, "H": g.H, "dx": g.dx, "p_ext": load.p_ext,
-            "v_rod": load.v_rod, "dt": num.dt, "record_du": num.record_du,
-            "integrator": num.integrator, "dt_factor": num.dt_factor}
+    """The checkpoint's value of every setting that is a field of its geometry, loading or
+    numerics (the settings that are plain numbers or names)."""
+    values = {}
+    for part in (stored.geometry, stored.loading, stored.numerics):
+        values.update(dataclasses.asdict(part))
+    return values
 
 
 def _differences(given: dict, stored) -> list[str]:
