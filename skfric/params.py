@@ -32,6 +32,12 @@ INTEGRATORS = ("explicit", "implicit")
 #: the assembled matrices, so it computes its explicit part with them too.
 OPERATORS_OF = {"explicit": ("stencil", "csr"), "implicit": ("csr",)}
 
+#: Relaxation protocols (see :class:`Numerics`).
+RELAXATIONS = ("speed", "static", "ramp")
+
+#: Default ramp and hold of ``relax="ramp"`` (time units; see :class:`Numerics`).
+RAMP_T, HOLD_T = 10.0, 40.0
+
 #: Largest ``Numerics.dt_factor`` accepted (300 was measured within 0.1 % on the default case).
 MAX_DT_FACTOR = 1000.0
 
@@ -223,10 +229,27 @@ class Numerics:
         Fraction of the stable step used when ``dt`` is None, in ``(0, 1]``.
     record_du : float or None
         Rod displacement between two records of the time series; None means ``dx / 5000``.
+    relax : {"speed", "static", "ramp"}
+        How the block comes to rest under the load before the rod starts (the rod free
+        throughout). ``"speed"`` (the default): friction on, the full load at once, until
+        every nodal speed is below ``relax_v_tol * v_rod``; with ``v_e > 0`` the interface
+        still creeps then, so the state (and the first stick-slip cycle) depends on when
+        the test passes, and so on the integrator and its step. ``"static"``: the
+        frictionless static equilibrium, solved directly
+        (:func:`skfric.stepping.static.static_equilibrium`), then friction on: the one
+        protocol whose start does not depend on the integrator (the same bits for all).
+        ``"ramp"``: friction on, the pressure raised linearly (in 20 equal steps) over
+        ``relax_ramp_t``, then held for ``relax_hold_t``, with no rest test.
     relax_v_tol : float
-        Relaxation ends when the largest nodal speed is below ``relax_v_tol * v_rod``.
+        ``relax="speed"`` ends when the largest nodal speed is below ``relax_v_tol * v_rod``.
     relax_t_max : float
-        Longest relaxation (time units); reaching it without rest is an error.
+        Longest ``relax="speed"`` relaxation (time units); reaching it without rest is an
+        error.
+    relax_ramp_t : float
+        Duration of the pressure ramp of ``relax="ramp"`` (time units), ``>= 0``.
+    relax_hold_t : float
+        Time the full pressure is held after the ramp of ``relax="ramp"`` (time units),
+        ``> 0``.
     operator : {None, "stencil", "csr"}
         How the step computes ``K u + C v``: the structured-grid stencil (no stored matrix,
         SIMD loops, the faster one as measured by ``skfric bench``) or the 3x3-block CSR
@@ -250,8 +273,11 @@ class Numerics:
     dt: float | None = None
     safety: float = 0.9
     record_du: float | None = None
+    relax: str = "speed"
     relax_v_tol: float = 0.1
     relax_t_max: float = 500.0
+    relax_ramp_t: float = RAMP_T
+    relax_hold_t: float = HOLD_T
     operator: str | None = None
     integrator: str = "explicit"
     dt_factor: float | None = None
@@ -263,7 +289,11 @@ class Numerics:
         if self.record_du is not None:
             _store(self, record_du=_positive("record_du", self.record_du))
         _store(self, relax_v_tol=_positive("relax_v_tol", self.relax_v_tol),
-               relax_t_max=_positive("relax_t_max", self.relax_t_max))
+               relax_t_max=_positive("relax_t_max", self.relax_t_max),
+               relax_ramp_t=_nonnegative("relax_ramp_t", self.relax_ramp_t),
+               relax_hold_t=_positive("relax_hold_t", self.relax_hold_t))
+        if self.relax not in RELAXATIONS:
+            raise ValueError(f"relax = {self.relax!r} is not one of {', '.join(RELAXATIONS)}")
         if self.operator is not None and self.operator not in OPERATORS:
             raise ValueError(f"operator = {self.operator!r} is not one of {', '.join(OPERATORS)}")
         if self.integrator not in INTEGRATORS:

@@ -111,8 +111,9 @@ def default_params() -> SimulationParams:
 #: ``snapshot_du`` of ``U`` up to ``u_end``).
 SETTINGS = ("preset", "L", "W", "H", "dx", "p_ext", "v_rod", "law", "u_end",
             "stop_after_events", "snapshot_u", "snapshot_du", "dt", "record_du", "integrator",
-            "dt_factor")
-NUMERICS_SETTINGS = ("dt", "record_du", "integrator", "dt_factor")
+            "dt_factor", "relax", "relax_ramp_t", "relax_hold_t")
+NUMERICS_SETTINGS = ("dt", "record_du", "integrator", "dt_factor", "relax", "relax_ramp_t",
+                     "relax_hold_t")
 
 
 def snapshots_every(du: float, u_end: float) -> tuple[float, ...]:

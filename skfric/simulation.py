@@ -19,6 +19,7 @@ from . import checkpoint, events
 from .record import COLUMN, DropTracker, Recorder, peaks_before_drops
 from .results import Result, versions
 from .stepping import make_loop, stable_dt
+from .stepping.static import static_equilibrium
 from .threads import ThreadTuner
 
 #: Slip threshold of the recorder for a law without a regularisation speed ``v_e``, as a
@@ -125,7 +126,8 @@ class Simulation:
     def run(self, out: str | Path | None = None, progress: bool = False,
             drop: float = 0.01, observers: Sequence[Callable[["Simulation"], None]] = (),
             threads="auto", checkpointer: checkpoint.Checkpointer | None = None) -> Result:
-        """Relax under the load, then push with the rod up to ``u_end``.
+        """Relax under the load (by ``numerics.relax``), then push with the rod up to
+        ``u_end``.
 
         A simulation made by :meth:`resume` skips the relaxation and continues its loading
         stage from the checkpoint.
@@ -182,25 +184,38 @@ class Simulation:
         return result
 
     def _relax(self, tuner: ThreadTuner, progress: bool) -> None:
-        """The relaxation stage: the load applied, the rod free, until the block is at rest;
-        then the first record and the loading stage's bookkeeping."""
-        p, loop = self.params, self.loop
-        v_tol = p.numerics.relax_v_tol * p.loading.v_rod
+        """The relaxation stage by the protocol of ``numerics.relax`` (the load applied, the
+        rod free); then the first record and the loading stage's bookkeeping."""
+        num, loop = self.params.numerics, self.loop
+        if num.relax == "static":
+            state = static_equilibrium(self.matrices, self.f_ext, self.block)
+            loop.start_from(state.u, state.normal)
+            relax_t = 0.0
+        else:
+            relax_t = self._relax_dynamic(tuner, progress)
+        self.recorder.record(loop)
+        self._stage = {"relax_time": relax_t,
+                       "relax_wall_s": time.perf_counter() - self._wall_start,
+                       "energy0": loop.kinetic_energy() + loop.elastic_energy(),
+                       "loop_wall_s": 0.0, "wall_s": 0.0}
+
+    def _relax_dynamic(self, tuner: ThreadTuner, progress: bool) -> float:
+        """Step the loop to rest, friction on: ``relax="speed"`` or ``"ramp"``; its time."""
+        num, loop = self.params.numerics, self.loop
+        v_tol = num.relax_v_tol * self.params.loading.v_rod
         relax_bar = Progress("relaxation t", enabled=progress)
 
         def show(t, max_speed):
             relax_bar.update(t, f"max speed {max_speed / v_tol:.3g} x the rest "
                                 f"threshold {v_tol:.3g}")
         try:
-            relax_t = loop.relax(v_tol, p.numerics.relax_t_max, on_chunk=tuner.measured,
-                                 on_progress=show)
+            if num.relax == "ramp":
+                return loop.relax_ramp(num.relax_ramp_t, num.relax_hold_t,
+                                       on_chunk=tuner.measured, on_progress=show)
+            return loop.relax(v_tol, num.relax_t_max, on_chunk=tuner.measured,
+                              on_progress=show)
         finally:
             relax_bar.close()
-        self.recorder.record(loop)
-        self._stage = {"relax_time": relax_t,
-                       "relax_wall_s": time.perf_counter() - self._wall_start,
-                       "energy0": loop.kinetic_energy() + loop.elastic_energy(),
-                       "loop_wall_s": 0.0, "wall_s": 0.0}
 
     def _load(self, tuner, progress, drop, observers, checkpointer, fresh) -> tuple[str, str]:
         """The loading stage up to ``u_end`` (or the events asked for): chunks of steps, a

@@ -98,7 +98,7 @@ def table() -> tuple[SettingFlag, ...]:
     the laws and the presets)."""
     import laws
 
-    from ..params import INTEGRATORS, Numerics
+    from ..params import INTEGRATORS, RELAXATIONS, Numerics
     from ..presets import PRESETS, VE_OVER_VROD, preset
     block, stages, stepping = GROUPS
     example = preset()  # the default case: what the unset numerics resolve to
@@ -141,6 +141,18 @@ def table() -> tuple[SettingFlag, ...]:
                          "Performance)"),
         SettingFlag("dt_factor", stepping, float, "F", "implicit step / explicit stable "
                     "step", more="; required with --integrator implicit"),
+        SettingFlag("relax", stepping, str, "NAME", "how the block comes to rest under the "
+                    "load before the push, " + ", ".join(RELAXATIONS), choices=RELAXATIONS,
+                    more="; speed: friction on until every nodal speed is below "
+                         f"{Numerics().relax_v_tol:g} V_rod (the state depends on the "
+                         "integrator); static: the frictionless static equilibrium by a "
+                         "direct solve, then friction on (the same start for every "
+                         "integrator); ramp: friction on, the pressure ramped over "
+                         "--relax-ramp-t and held for --relax-hold-t"),
+        SettingFlag("relax_ramp_t", stepping, float, "T", "pressure ramp time of --relax "
+                    "ramp"),
+        SettingFlag("relax_hold_t", stepping, float, "T", "hold time at full pressure of "
+                    "--relax ramp"),
     )
 
 

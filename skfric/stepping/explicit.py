@@ -84,7 +84,7 @@ class ContactLoop:
         self.operator = CsrOperator(matrices) if operator is None else operator
         ndof = matrices.K.shape[0]
         self.minv = 1.0 / matrices.mass
-        self.f_ext = np.ascontiguousarray(f_ext, dtype=float)
+        self.f_ext = np.array(f_ext, dtype=float)  # its own: relax_ramp scales it in place
         self.bottom_nodes = np.ascontiguousarray(bottom_nodes, dtype=np.int64)
         self.rod_dofs = np.ascontiguousarray(rod_dofs, dtype=np.int64)
         op = self.operator
@@ -167,11 +167,100 @@ class ContactLoop:
                 raise RuntimeError(
                     f"relaxation did not reach rest (max speed {max_speed:.3g} > "
                     f"{v_tol:.3g}) within relax_t_max = {t_max:g}; raise relax_t_max")
+        self._start_loading()
+        return t
+
+    def start_from(self, u: np.ndarray, normal: np.ndarray | None = None) -> None:
+        """Start the loading stage from the rest state ``u``.
+
+        ``v = 0``, the interface forces zero (the normal force ``normal`` if given: the
+        contact reactions of ``u``), the law's initial state, ``t = 0`` and no steps; the
+        rod starts from the positions of its nodes in ``u`` (``U = 0``) and the energy
+        accumulators are reset, as after :meth:`relax`. Every loop starts from the same
+        bits for the same ``u``.
+
+        Parameters
+        ----------
+        u : ndarray, shape (ndof,)
+            Displacement (length units), node-major.
+        normal : ndarray, shape (n_bottom,) or None
+            Normal force of each bottom node in ``u`` (force units); None leaves zeros.
+        """
+        self.u[:] = u
+        self.v[:] = 0.0
+        self.normal[:] = 0.0 if normal is None else normal
+        self.traction[:] = 0.0
+        self.speed[:] = 0.0
+        self.rod_force[:] = 0.0
+        self.law_state[...] = self.law.initial_state(self.bottom_nodes.size)
+        # the work arrays as a step would leave them at rest: K u, C v = 0, v_new = 0
+        self.work[0][:] = self.matrices.K @ self.u
+        self.work[1][:] = 0.0
+        self.work[2][:] = 0.0
+        self._start_loading()
+
+    def _start_loading(self) -> None:
+        """The rod from the current positions (``U = 0``), works, ``t`` and steps reset."""
         self.rod_u0 = self.u[self.rod_dofs].copy()
         self.energy[:] = 0.0
         self.t = 0.0
         self.steps = 0
-        return t
+
+    def scale_load(self, factor: float, f_ext: np.ndarray) -> None:
+        """Set the external force to ``factor * f_ext`` (node-major ``f_ext``), in the loop
+        and in its kernel layout (the ramp of ``relax="ramp"``); ``factor = 1`` gives
+        ``f_ext``'s own bits."""
+        scaled = f_ext if factor == 1.0 else factor * f_ext
+        self.f_ext[:] = scaled
+        self.kernel_arrays.f_ext[:] = self.operator.kernel_values(self.f_ext)
+
+    def relax_ramp(self, ramp_t: float, hold_t: float, n_ramp: int = 20,
+                   on_chunk=None, on_progress=None, chunk: int = 200) -> float:
+        """Apply the load over a fixed protocol with the rod free; no rest test.
+
+        The top pressure rises in ``n_ramp`` equal steps of ``P_ext / n_ramp`` (piecewise
+        constant, each held ``ramp_t / n_ramp``), then stays at ``P_ext`` for ``hold_t``.
+        Each stage takes the whole number of steps nearest its duration (at least one).
+        The rod then starts from the positions of its nodes (``U = 0``) and the energy
+        accumulators are reset. ``on_chunk(seconds, steps)`` and ``on_progress(t,
+        max_speed)`` as for :meth:`relax`.
+
+        Returns
+        -------
+        float
+            The protocol's time ``ramp_t + hold_t`` (the steps' time differs by less than
+            ``(n_ramp + 1) dt / 2``).
+
+        Raises
+        ------
+        RuntimeError
+            When the state becomes non-finite.
+        """
+        f_full = self.f_ext.copy()
+        stages = [(k / n_ramp, ramp_t / n_ramp) for k in range(1, n_ramp + 1)]
+        stages.append((1.0, hold_t))
+        t = 0.0
+        try:
+            for factor, duration in stages:
+                self.scale_load(factor, f_full)
+                left = max(1, int(round(duration / self.dt)))
+                while left > 0:
+                    n = min(chunk, left)
+                    t0 = time.perf_counter()
+                    done = self._advance(n, t, False)
+                    if on_chunk is not None:
+                        on_chunk(time.perf_counter() - t0, done)
+                    t += done * self.dt
+                    left -= n
+                    if done < n or not np.all(np.isfinite(self.v)):
+                        raise RuntimeError(f"relaxation blew up at t = {t:g} "
+                                           f"(dt = {self.dt:g})")
+                    if on_progress is not None:
+                        on_progress(t, float(np.max(np.abs(self.v))))
+        finally:
+            self.scale_load(1.0, f_full)
+        self._start_loading()
+        return ramp_t + hold_t
 
     # ------------------------------------------------------------------ observables
     @property

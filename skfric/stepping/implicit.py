@@ -42,13 +42,15 @@ from .explicit import ContactLoop
 class _BandedCholesky:
     """``A x = b`` for symmetric positive definite sparse ``A`` by a banded Cholesky factor.
 
-    The unknowns are renumbered by reverse Cuthill-McKee, ``A`` is factorised once by
-    LAPACK (``pbtrf``) in banded storage, and each solve is two banded triangular solves.
+    The unknowns are renumbered by ``perm`` (None: reverse Cuthill-McKee), ``A`` is
+    factorised once by LAPACK (``pbtrf``) in banded storage, and each solve is two banded
+    triangular solves.
     """
 
-    def __init__(self, A: sp.spmatrix):
+    def __init__(self, A: sp.spmatrix, perm: np.ndarray | None = None):
         A = sp.csr_matrix(A)
-        self.perm = csgraph.reverse_cuthill_mckee(A, symmetric_mode=True)
+        self.perm = (csgraph.reverse_cuthill_mckee(A, symmetric_mode=True) if perm is None
+                     else np.asarray(perm))
         Ap = A[self.perm][:, self.perm].tocoo()
         self.bandwidth = int(np.max(np.abs(Ap.row - Ap.col)))
         lower = Ap.row >= Ap.col
@@ -265,6 +267,13 @@ class ImplicitViscosityLoop(ContactLoop):
     def checkpoint_arrays(self) -> dict:
         """The Gauss-Seidel impulses: the next step starts from them (warm start)."""
         return {"pgs_impulse": self._p}
+
+    def start_from(self, u: np.ndarray, normal: np.ndarray | None = None) -> None:
+        """As :meth:`ContactLoop.start_from`; the Gauss-Seidel impulses start from zero
+        (``normal`` if given: its impulses ``dt N``)."""
+        super().start_from(u, normal)
+        self._p[:] = 0.0
+        self._p[2:3 * self.bottom_nodes.size:3] = self.dt * self.normal
 
     def _advance(self, n_steps: int, t0: float, rod_on: bool) -> int:
         ku, cv, v_new = self.work
