@@ -35,8 +35,12 @@ OPERATORS_OF = {"explicit": ("stencil", "csr"), "implicit": ("csr",)}
 #: Relaxation protocols (see :class:`Numerics`).
 RELAXATIONS = ("speed", "static", "ramp")
 
-#: Default ramp and hold of ``relax="ramp"`` (time units; see :class:`Numerics`).
-RAMP_T, HOLD_T = 10.0, 40.0
+#: Default ramp and hold of ``relax="ramp"`` (time units; see :class:`Numerics`). Measured
+#: on the default case at H/10 with a 10 ramp: the kinetic energy peaks (1.1e-7) at the end
+#: of the ramp and stays below 1e-6 of the peak from 18.5 after it; then it levels off at
+#: 2.3e-7 of the peak, the interface creeping at v_e (largest nodal speed 0.025 v_rod).
+#: The hold of 30 leaves a margin over the 18.5.
+RAMP_T, HOLD_T = 10.0, 30.0
 
 #: Largest ``Numerics.dt_factor`` accepted (300 was measured within 0.1 % on the default case).
 MAX_DT_FACTOR = 1000.0
