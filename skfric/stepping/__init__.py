@@ -10,6 +10,8 @@ Modules, by concept:
   update that both operators' step kernels share;
 * :mod:`~skfric.stepping.explicit`, :mod:`~skfric.stepping.implicit`: the loops (state,
   relaxation, loading steps);
+* :mod:`~skfric.stepping.static`: the frictionless static equilibrium under the load, the
+  start of ``relax="static"`` for every loop;
 * :mod:`~skfric.stepping.factory`: :func:`make_loop`, the loop that a run's numerics name.
 
 The explicit scheme (central differences, velocity at half steps, viscous force at the
