@@ -11,7 +11,8 @@ from . import settings
 #: order earlier versions used: a different one would rename the cases, and a rerun of the
 #: same command would no longer find the case folders of the earlier sweep.
 NAME_ORDER = ("preset", "L", "W", "H", "p_ext", "v_rod", "u_end", "stop_after_events", "law",
-              "dx", "dt", "integrator", "dt_factor", "record_du", "snapshot_du")
+              "dx", "dt", "integrator", "dt_factor", "record_du", "snapshot_du", "relax",
+              "relax_ramp_t", "relax_hold_t")
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
