@@ -169,17 +169,23 @@ def files(folder) -> list[Path]:
     return sorted(Path(folder).glob(_PATTERN), reverse=True)
 
 
-def latest(folder) -> dict | None:
+def latest(folder, required: bool = False) -> dict | None:
     """The newest checkpoint of ``folder`` that verifies; None when there is none at all.
 
-    A newer file that fails verification is reported with a warning and skipped.
+    ``folder`` is a checkpoint folder or a result folder (its ``checkpoints/`` subfolder is
+    then used). A newer file that fails verification is reported with a warning and skipped.
 
     Raises
     ------
     CheckpointError
-        When checkpoint files exist but none verifies.
+        When checkpoint files exist but none verifies, or (``required``) when there is none.
     """
+    folder = Path(folder)
+    if (folder / "checkpoints").is_dir():
+        folder = folder / "checkpoints"
     candidates = files(folder)
+    if required and not candidates:
+        raise CheckpointError(f"no checkpoint in {folder} to resume from")
     errors = []
     for path in candidates:
         try:

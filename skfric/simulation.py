@@ -104,12 +104,13 @@ class Simulation:
         skfric.checkpoint.CheckpointError
             When there is no usable checkpoint.
         """
-        folder = Path(folder)
-        if (folder / "checkpoints").is_dir():
-            folder = folder / "checkpoints"
-        data = checkpoint.latest(folder)
-        if data is None:
-            raise checkpoint.CheckpointError(f"no checkpoint in {folder} to resume from")
+        return cls.from_checkpoint(checkpoint.latest(folder, required=True), params)
+
+    @classmethod
+    def from_checkpoint(cls, data: dict, params: SimulationParams | None = None
+                        ) -> "Simulation":
+        """Set up a run again from a checkpoint already read (:func:`checkpoint.latest`);
+        ``params`` as in :meth:`resume`."""
         sim = cls(params if params is not None else data["params"])
         sim._stage = checkpoint.restore(sim, data)
         sim.resumed_from = data["path"]

@@ -89,10 +89,11 @@ def test_run_vtk_every_writes_a_frame_every_n_records(tmp_path):
 def _parsed_params(argv):
     """The parameters ``skfric run ARGV`` would run with (parsed, not run)."""
     import argparse
+    from skfric import presets
     from skfric.cli import run, settings
     parser = argparse.ArgumentParser()
     run.add_parser(parser.add_subparsers(dest="command"))
-    return run.params_from_settings(settings.given(parser.parse_args(["run", *argv])))
+    return presets.from_settings(settings.given(parser.parse_args(["run", *argv])))
 
 
 @pytest.mark.parametrize("argv, path, value", [
@@ -232,10 +233,10 @@ def test_default_folder_names_the_law_and_integrator_and_is_never_overwritten(
     # only the new run's final checkpoint: none of the old run's is left for a --resume
     steps = json.loads((first / "summary.json").read_text())["steps"]
     assert [p.name for p in (first / "checkpoints").iterdir()] == [f"ckpt-{steps:012d}.npz"]
-    from skfric.cli.run import params_from_settings
+    from skfric.presets import from_settings
     from skfric.cli.run_folder import default_out
     given = {"integrator": "implicit", "dt_factor": 50.0}
-    assert "implicit50" in default_out(params_from_settings(given), given).name
+    assert "implicit50" in default_out(from_settings(given), given).name
 
 
 # ------------------------------------------------------------------ conventions

@@ -56,12 +56,6 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     return p
 
 
-def params_from_settings(given: dict):
-    """:class:`skfric.params.SimulationParams` of a new run from the given settings; the
-    others take the preset's values."""
-    return presets.from_settings(given)
-
-
 def _checkpointer(args, out: Path):
     from ..checkpoint import Checkpointer
     every_s = args.checkpoint_every_s if args.checkpoint_every_s > 0 else None
@@ -81,12 +75,9 @@ def _resumed(args, given: dict):
     from ..checkpoint import CheckpointError, latest
     from ..simulation import Simulation
     out = args.resume
-    folder = out / "checkpoints" if (out / "checkpoints").is_dir() else out
     try:
-        data = latest(folder)
-        if data is None:
-            raise CheckpointError(f"no checkpoint in {folder} to resume from")
-        sim = Simulation.resume(out, resume_params(args, given, data["params"]))
+        data = latest(out, required=True)  # read once: its parameters, then its state
+        sim = Simulation.from_checkpoint(data, resume_params(args, given, data["params"]))
     except CheckpointError as err:
         raise UsageError(str(err)) from None
     print(f"skfric run: resuming {out} from {sim.resumed_from.name} at step "
@@ -100,7 +91,7 @@ def _set_up(args):
     given = settings.given(args)
     if args.resume is not None:
         return _resumed(args, given), args.resume
-    params = params_from_settings(given)
+    params = presets.from_settings(given)
     out = args.out or default_out(params, given)
     claim_out(out, args.force)
     return Simulation(params), out
