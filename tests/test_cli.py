@@ -237,6 +237,8 @@ def test_default_folder_names_the_law_and_integrator_and_is_never_overwritten(
     from skfric.cli.run_folder import default_out
     given = {"integrator": "implicit", "dt_factor": 50.0}
     assert "implicit50" in default_out(from_settings(given), given).name
+    given = {"relax": "static"}
+    assert default_out(from_settings(given), given).name.endswith("_relax-static")
 
 
 # ------------------------------------------------------------------ conventions

@@ -54,6 +54,11 @@ def default_out(params, given: dict) -> Path:
         folder += f"_dt{num.dt:g}"
     if num.record_du is not None:
         folder += f"_rec{num.record_du:g}"
+    if num.relax != default.numerics.relax:
+        folder += f"_relax-{num.relax}"
+    if num.relax == "ramp" and (num.relax_ramp_t, num.relax_hold_t) != (
+            default.numerics.relax_ramp_t, default.numerics.relax_hold_t):
+        folder += f"_ramp{num.relax_ramp_t:g}-{num.relax_hold_t:g}"
     return Path("runs") / folder
 
 
