@@ -39,6 +39,8 @@ import numpy as np
 
 from .files import write_atomic
 from .params import SimulationParams, count, real
+from .record import SERIES
+from .results import added_columns
 
 #: Version of the checkpoint layout (1 stored the parameters pickled; 2 as JSON).
 FORMAT = 2
@@ -214,7 +216,9 @@ def restore(sim, data: dict) -> dict:
         When the checkpoint belongs to other parameters or another time step.
     """
     meta = data["meta"]
-    mine, theirs = sim.params.to_dict(), meta["params"]
+    # the checkpoint's parameters read back, so that fields added since have their defaults
+    mine = sim.params.to_dict()
+    theirs = SimulationParams.from_dict(meta["params"]).to_dict()
     changed = sorted(k for k in set(mine) | set(theirs)
                      if k not in EXTENDABLE and mine.get(k) != theirs.get(k))
     if changed:
@@ -226,18 +230,36 @@ def restore(sim, data: dict) -> dict:
                               f"set-up's dt = {sim.dt!r}")
     loop, rec = sim.loop, sim.recorder
     for name in LOOP_ARRAYS:
-        getattr(loop, name)[...] = data[f"loop_{name}"]
+        saved = data[f"loop_{name}"]
+        if name == "energy":
+            # an earlier layout has fewer accumulators; the one added since (a scheme's own
+            # dissipation) is zero for the loops that wrote it
+            loop.energy[:] = 0.0
+            loop.energy[:saved.size] = saved
+        else:
+            getattr(loop, name)[...] = saved
     for k, work in enumerate(loop.work):
         work[:] = data[f"work_{k}"]
     for name, array in loop.checkpoint_arrays().items():
         array[...] = data[f"extra_{name}"]
     loop.t = float(meta["t"])
     loop.steps = int(meta["steps"])
-    rec.rows = [tuple(row) for row in data["rows"]]
+    rec.rows = [tuple(row) for row in _complete_rows(data["rows"], meta["dt"])]
     snaps = {k[len("snap_"):]: v for k, v in data.items() if k.startswith("snap_")}
     rec.snapshots = [{k: (v[i] if v.ndim > 1 else float(v[i])) for k, v in snaps.items()}
                      for i in range(meta["n_snapshots"])]
     return meta["stage"]
+
+
+def _complete_rows(rows: np.ndarray, dt: float) -> np.ndarray:
+    """Time-series rows of an earlier layout with the columns added since: the numerical
+    dissipation (zero: the loops that wrote them have none) and the step ``dt``."""
+    missing = len(SERIES) - rows.shape[1]
+    if missing <= 0:
+        return rows
+    added = added_columns(dt)
+    extra = np.array([added[name] for name in SERIES[rows.shape[1]:]])
+    return np.hstack([rows, np.broadcast_to(extra, (rows.shape[0], missing))])
 
 
 class Checkpointer:

@@ -26,11 +26,18 @@ _WHOLE_TOL = 1e-9
 OPERATORS = ("csr", "stencil")
 
 #: Time integrators (see :class:`Numerics`).
-INTEGRATORS = ("explicit", "implicit")
+INTEGRATORS = ("explicit", "implicit", "adaptive")
 
-#: The operators each integrator runs with, its default first. The implicit loop solves with
-#: the assembled matrices, so it computes its explicit part with them too.
-OPERATORS_OF = {"explicit": ("stencil", "csr"), "implicit": ("csr",)}
+#: The operators each integrator runs with, its default first. The implicit and adaptive
+#: loops solve with the assembled matrices, so they compute their explicit parts with them.
+OPERATORS_OF = {"explicit": ("stencil", "csr"), "implicit": ("csr",), "adaptive": ("csr",)}
+
+#: Default ``Numerics.tol`` of the adaptive integrator (see :class:`Numerics`).
+ADAPTIVE_TOL = 1e-3
+
+#: Numerics fields added after sweep keys and checkpoints were first written: a key leaves
+#: each out while it has its default (so earlier sweep folders still match their cases).
+ADDED_NUMERICS = {"tol": ADAPTIVE_TOL, "dt_max": None}
 
 #: Relaxation protocols (see :class:`Numerics`).
 RELAXATIONS = ("speed", "static", "ramp")
@@ -269,9 +276,19 @@ class Numerics:
         ``dt = dt_factor * dt_stable``. Its error depends on the case and the step (0.1 %
         at 300x on the default case, but 13 % at 300x on a 0.5 x 0.5 block, docs:
         "Performance"): check a result by halving ``dt_factor``.
+        ``"adaptive"``: backward Euler in the elasticity and the damping, the interface solved
+        to a tolerance every step, the step chosen by an error estimate
+        (:class:`skfric.stepping.adaptive.AdaptiveLoop`); it runs with ``relax="static"`` or
+        ``"speed"``.
     dt_factor : float or None
         Step of the implicit integrator as a multiple of the explicit stable step, in
         ``(1, MAX_DT_FACTOR]``; required with ``integrator="implicit"``, and only there.
+    tol : float
+        Error tolerance of the adaptive integrator per step, as a fraction of the
+        displacement scale ``P_ext H / E``, in ``(0, 1)``.
+    dt_max : float or None
+        Largest step of the adaptive integrator (time units); None: the step that moves
+        the rod ``dx / 100``.
     """
 
     dt: float | None = None
@@ -285,6 +302,8 @@ class Numerics:
     operator: str | None = None
     integrator: str = "explicit"
     dt_factor: float | None = None
+    tol: float = ADAPTIVE_TOL
+    dt_max: float | None = None
 
     def __post_init__(self):
         if self.dt is not None:
@@ -320,6 +339,18 @@ class Numerics:
         elif self.dt_factor is not None:
             raise ValueError(f"dt_factor = {self.dt_factor!r} is only for "
                              "integrator='implicit'")
+        _store(self, tol=real("tol", self.tol, low=0.0, high=1.0, low_open=True,
+                              high_open=True))
+        if self.dt_max is not None:
+            _store(self, dt_max=_positive("dt_max", self.dt_max))
+        if self.integrator == "adaptive":
+            if self.dt is not None:
+                raise ValueError(f"dt = {self.dt!r} is for the explicit integrator; the "
+                                 "adaptive one chooses its steps (give tol, dt_max)")
+            if self.relax == "ramp":
+                raise ValueError("relax = 'ramp' runs with the explicit and implicit "
+                                 "integrators; with integrator='adaptive' use 'static' or "
+                                 "'speed'")
 
 
 @dataclasses.dataclass(frozen=True)

@@ -111,9 +111,9 @@ def default_params() -> SimulationParams:
 #: ``snapshot_du`` of ``U`` up to ``u_end``).
 SETTINGS = ("preset", "L", "W", "H", "dx", "p_ext", "v_rod", "law", "u_end",
             "stop_after_events", "snapshot_u", "snapshot_du", "dt", "record_du", "integrator",
-            "dt_factor", "relax", "relax_ramp_t", "relax_hold_t")
-NUMERICS_SETTINGS = ("dt", "record_du", "integrator", "dt_factor", "relax", "relax_ramp_t",
-                     "relax_hold_t")
+            "dt_factor", "tol", "dt_max", "relax", "relax_ramp_t", "relax_hold_t")
+NUMERICS_SETTINGS = ("dt", "record_du", "integrator", "dt_factor", "tol", "dt_max", "relax",
+                     "relax_ramp_t", "relax_hold_t")
 
 
 def snapshots_every(du: float, u_end: float) -> tuple[float, ...]:
@@ -139,6 +139,10 @@ def from_settings(settings: dict) -> SimulationParams:
     s = dict(settings)
     name = s.pop("preset", "iwashita2023")
     numerics = Numerics(**{k: s.pop(k) for k in NUMERICS_SETTINGS if k in s})
+    for name_ in ("tol", "dt_max"):  # given, not defaulted: the explicit loops have none
+        if name_ in settings and numerics.integrator != "adaptive":
+            raise ValueError(f"{name_} = {settings[name_]!r} is only for "
+                             "integrator='adaptive'")
     du = s.pop("snapshot_du", None)
     if du is not None:
         s["snapshot_u"] = (tuple(s.get("snapshot_u", ()))

@@ -15,7 +15,7 @@ from .stepping import constraints as kernels
 SERIES = (
     "t", "U", "F_T", "F_N", "ratio", "F_bottom", "slip_area", "contact_area", "max_slip_speed",
     "kinetic", "elastic", "discrete_energy", "rod_work", "pressure_work", "viscous_dissipation",
-    "friction_dissipation", "contact_dissipation",
+    "friction_dissipation", "contact_dissipation", "numerical_dissipation", "dt",
 )
 
 #: Column index of each time-series name in a recorded row.
@@ -61,7 +61,8 @@ class Recorder:
                 float(loop.speed[in_contact].max()) if in_contact.any() else 0.0,
                 loop.kinetic_energy(), loop.elastic_energy(), loop.discrete_energy(),
                 e[kernels.W_ROD], e[kernels.W_PRESSURE], e[kernels.D_VISCOUS],
-                -e[kernels.W_FRICTION], -e[kernels.W_CONTACT],
+                -e[kernels.W_FRICTION], -e[kernels.W_CONTACT], e[kernels.D_NUMERICAL],
+                loop.step_size,
             )
         self.rows.append(row)
         return row

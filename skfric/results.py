@@ -16,6 +16,12 @@ import numpy as np
 from .files import write_atomic
 
 
+def added_columns(dt: float) -> dict[str, float]:
+    """The time-series columns added since the first layout, with the value each has in a
+    record of the fixed-step loops that wrote the earlier files (``dt``: their step)."""
+    return {"numerical_dissipation": 0.0, "dt": float(dt)}
+
+
 def versions() -> dict[str, str]:
     """Versions of skfric and the numerical libraries it stands on."""
     out = {}
@@ -66,11 +72,15 @@ class Result:
 
     @classmethod
     def load(cls, folder) -> "Result":
-        """Read a result folder written by :meth:`save`."""
+        """Read a result folder written by :meth:`save` (by this or an earlier version: a
+        column added since gets its value for the fixed-step loops, :func:`added_columns`)."""
         folder = Path(folder)
         summary = json.loads((folder / "summary.json").read_text())
         with np.load(folder / "timeseries.npz") as f:
             series = {k: f[k] for k in f.files}
+        n = series["U"].size
+        for name, value in added_columns(summary["dt"]).items():  # an earlier layout
+            series.setdefault(name, np.full(n, value))
         with np.load(folder / "interface.npz") as f:
             interface = {k: f[k] for k in f.files}
         return cls(summary=summary, series=series, interface=interface)

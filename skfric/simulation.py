@@ -74,6 +74,8 @@ class Simulation:
         num = self.params.numerics
         if num.integrator == "implicit":
             return num.dt_factor * self.dt_stable
+        if num.integrator == "adaptive":  # its smallest step
+            return num.safety * self.dt_stable
         if num.dt is None:
             return num.safety * self.dt_stable
         if num.dt > self.dt_stable:
@@ -82,8 +84,9 @@ class Simulation:
         return num.dt
 
     @property
-    def steps_per_record(self) -> int:
-        return max(1, int(round(self.params.record_du / (self.params.loading.v_rod * self.dt))))
+    def record_dt(self) -> float:
+        """Time between two records of the loading stage."""
+        return self.params.record_du / self.params.loading.v_rod
 
     @classmethod
     def resume(cls, folder, params: SimulationParams | None = None) -> "Simulation":
@@ -228,7 +231,6 @@ class Simulation:
             drops.push(row[COLUMN["ratio"]])
         # a checkpoint is written after the snapshots due at its record were taken
         pending = sorted(u for u in p.snapshot_u if fresh or u > loop.rod_displacement)
-        n = self.steps_per_record
         bar = Progress("U", total=p.u_end, enabled=progress)
         bar.update(loop.rod_displacement)
         try:
@@ -237,16 +239,17 @@ class Simulation:
                     stop = p.stop_after_events
                     if stop is not None and drops.finished >= stop:
                         break
-                    t1 = time.perf_counter()
-                    done = loop.advance(n)
+                    t1, steps = time.perf_counter(), loop.steps
+                    finite = loop.advance_for(self.record_dt)
                     chunk_s = time.perf_counter() - t1
                     stage["loop_wall_s"] += chunk_s
-                    tuner.measured(chunk_s, done)
+                    tuner.measured(chunk_s, loop.steps - steps)
                     row = rec.record(loop)
                     drops.push(row[COLUMN["ratio"]])
-                    if done < n or _runaway(row, stage["energy0"]):
+                    if not finite or _runaway(row, stage["energy0"]):
                         return "blew-up", (
-                            f"blow-up (non-finite state or runaway energy) at step "
+                            f"blow-up ({loop.failure or 'non-finite state or runaway energy'}"
+                            f") at step "
                             f"{loop.steps}, t = {loop.t:.6g}, U = {loop.rod_displacement:.6g} "
                             f"(dt = {self.dt:.3g}); the record up to there is kept")
                     while pending and loop.rod_displacement >= pending[0]:
@@ -290,6 +293,7 @@ class Simulation:
             "wall_s": wall_s,
             "step_us": 1e6 * loop_s / steps if steps else None,
             "ns_per_dof_step": 1e9 * loop_s / (steps * ndof) if steps else None,
+            "integrator_stats": self.loop.stats(),
             "resumed_from": str(self.resumed_from) if self.resumed_from else None,
             "params": self.params.to_dict(),
             "versions": versions(),

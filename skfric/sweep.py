@@ -58,7 +58,7 @@ from pathlib import Path
 
 from .checkpoint import EXTENDABLE
 from .files import write_atomic
-from .params import count
+from .params import ADDED_NUMERICS, count
 
 #: Case settings a sweep may vary: keyword arguments of :func:`skfric.presets.preset`, plus
 #: ``preset`` (its name), ``law`` (a :func:`laws.from_spec` string), ``dt``, ``record_du``,
@@ -66,8 +66,8 @@ from .params import count
 #: (:class:`skfric.params.Numerics`) and ``snapshot_du`` (snapshots every ``snapshot_du``
 #: of ``U`` up to ``u_end``). A setting a case does not give keeps the preset's default.
 SETTINGS = ("preset", "L", "W", "H", "dx", "p_ext", "v_rod", "u_end", "stop_after_events",
-            "law", "dt", "record_du", "snapshot_du", "integrator", "dt_factor", "relax",
-            "relax_ramp_t", "relax_hold_t")
+            "law", "dt", "record_du", "snapshot_du", "integrator", "dt_factor", "tol", "dt_max",
+            "relax", "relax_ramp_t", "relax_hold_t")
 
 #: Columns of ``sweep.csv`` after the case's settings.
 RESULT_COLUMNS = ("status", "mu_m_first", "mu_m_stationary", "A_c_first", "A_c_stationary",
@@ -120,6 +120,8 @@ def settings_key(description: dict) -> str:
 
     Two runs with the same key differ at most in ``u_end``, ``stop_after_events`` and
     ``snapshot_u`` (:data:`skfric.checkpoint.EXTENDABLE`), so one can continue the other.
+    Numerics fields added later (:data:`skfric.params.ADDED_NUMERICS`) count only where
+    they differ from their defaults, so the key of an earlier sweep's case stays.
 
     Parameters
     ----------
@@ -127,6 +129,12 @@ def settings_key(description: dict) -> str:
         ``SimulationParams.to_dict()``.
     """
     fixed = {k: v for k, v in description.items() if k not in EXTENDABLE}
+    numerics = dict(fixed.get("numerics", {}))
+    for name, default in ADDED_NUMERICS.items():
+        if name in numerics and numerics[name] == default:
+            del numerics[name]
+    if numerics:
+        fixed["numerics"] = numerics
     return hashlib.sha256(json.dumps(fixed, sort_keys=True).encode()).hexdigest()
 
 

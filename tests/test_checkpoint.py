@@ -74,7 +74,7 @@ def checkpointed(tmp_path_factory):
     folder = tmp_path_factory.mktemp("ckpt")
     params = small_params(u_end=1e-3).replace(snapshot_u=(2e-4, 5e-4, 8e-4))
     sim = Simulation(params)
-    writer = Checkpointer(folder, every_steps=2 * sim.steps_per_record, keep=3)
+    writer = Checkpointer(folder, every_steps=2 * round(sim.record_dt / sim.dt), keep=3)
     result = sim.run(checkpointer=writer)
     return folder, writer.written, result
 

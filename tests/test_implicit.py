@@ -100,7 +100,7 @@ def test_implicit_run_resumes_bit_for_bit(tmp_path):
     the run made with the larger u_end from the start."""
     params = _implicit(10, u_end=1e-3)
     sim = Simulation(params)
-    sim.run(checkpointer=Checkpointer(tmp_path, every_steps=3 * sim.steps_per_record))
+    sim.run(checkpointer=Checkpointer(tmp_path, every_steps=3 * round(sim.record_dt / sim.dt)))
     longer = params.replace(u_end=2e-3)
     resumed = Simulation.resume(tmp_path, longer).run()
     fresh = Simulation(longer).run()

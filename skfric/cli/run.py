@@ -99,8 +99,12 @@ def _set_up(args):
 
 def _announce(sim, out: Path) -> None:
     params = sim.params
-    scheme = ("" if params.numerics.integrator == "explicit"
-              else f", implicit at {params.numerics.dt_factor:g}x")
+    num = params.numerics
+    scheme = ""
+    if num.integrator == "implicit":
+        scheme = f", implicit at {num.dt_factor:g}x"
+    elif num.integrator == "adaptive":
+        scheme = f", the adaptive integrator's smallest step; tol {num.tol:g}"
     print(f"skfric run: {sim.block.n_dofs} DOFs, {sim.block.bottom_nodes.size} contact nodes, "
           f"dt = {sim.dt:.4g} (stable {sim.dt_stable:.4g}{scheme}), law {params.law.name}, "
           f"U up to {params.u_end:g} -> {out}", flush=True)

@@ -48,8 +48,14 @@ def default_out(params, given: dict) -> Path:
         folder += f"_V{load.v_rod:g}"
     if "law" in given:
         folder += f"_law-{_law_tag(given['law'])}"
-    if num.integrator != "explicit":
-        folder += f"_{num.integrator}{num.dt_factor:g}"
+    if num.integrator == "implicit":
+        folder += f"_implicit{num.dt_factor:g}"
+    if num.integrator == "adaptive":
+        folder += "_adaptive"
+    if num.tol != default.numerics.tol:
+        folder += f"_tol{num.tol:g}"
+    if num.dt_max is not None:
+        folder += f"_dtmax{num.dt_max:g}"
     if num.dt is not None:
         folder += f"_dt{num.dt:g}"
     if num.record_du is not None:

@@ -138,9 +138,14 @@ def table() -> tuple[SettingFlag, ...]:
                     + " or ".join(INTEGRATORS), choices=INTEGRATORS,
                     more="; implicit: damping implicit, interface condensed, at --dt-factor "
                          "x the stable step; check its result by halving --dt-factor (docs: "
-                         "Performance)"),
+                         "Performance); adaptive: elasticity and damping implicit, the "
+                         "interface solved every step, the step chosen by --tol"),
         SettingFlag("dt_factor", stepping, float, "F", "implicit step / explicit stable "
                     "step", more="; required with --integrator implicit"),
+        SettingFlag("tol", stepping, float, "TOL", "error per step of --integrator "
+                    "adaptive, a fraction of the displacement scale P_ext H / E"),
+        SettingFlag("dt_max", stepping, float, "DT", "largest step of --integrator adaptive",
+                    unset="the step that moves the rod dx/100"),
         SettingFlag("relax", stepping, str, "NAME", "how the block comes to rest under the "
                     "load before the push, " + ", ".join(RELAXATIONS), choices=RELAXATIONS,
                     more="; speed: friction on until every nodal speed is below "

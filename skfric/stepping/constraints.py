@@ -24,9 +24,10 @@ from numba import types
 
 from laws import SLIP_KERNEL_TYPE
 
-#: Indices of the energy accumulator.
-W_ROD, W_PRESSURE, D_VISCOUS, W_FRICTION, W_CONTACT = range(5)
-N_ENERGY = 5
+#: Indices of the energy accumulator; ``D_NUMERICAL`` is the dissipation of a scheme that has
+#: one (backward Euler's, :mod:`skfric.stepping.adaptive`), zero for the others.
+W_ROD, W_PRESSURE, D_VISCOUS, W_FRICTION, W_CONTACT, D_NUMERICAL = range(6)
+N_ENERGY = 6
 
 _f8 = types.float64[::1]
 _u4 = types.uint32[::1]

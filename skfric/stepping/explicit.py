@@ -75,6 +75,8 @@ class ContactLoop:
         ``minv``, ``f_ext`` and the bottom and rod DOFs in the operator's kernel layout.
     steps : int
         Steps taken since the rod started.
+    failure : str or None
+        Why a step could not be taken, where the loop knows more than "not finite".
     """
 
     def __init__(self, matrices: Matrices, f_ext: np.ndarray, bottom_nodes: np.ndarray,
@@ -109,6 +111,7 @@ class ContactLoop:
         self.rod_force = np.zeros(self.rod_dofs.size)
         self.energy = np.zeros(N_ENERGY)
         self.work = [np.zeros(ndof) for _ in range(3)]  # ku, cv, v_new
+        self.failure: str | None = None  # why the last step could not be taken, if known
 
     def checkpoint_arrays(self) -> dict:
         """State beyond the attributes above that a checkpoint must keep (name -> array,
@@ -129,6 +132,20 @@ class ContactLoop:
         self.steps += done
         self.t += done * self.dt
         return done
+
+    def _time_of(self, n_steps: int) -> float:
+        """The time that the last :meth:`_advance` of ``n_steps`` steps took."""
+        return n_steps * self.dt
+
+    def advance_for(self, duration: float) -> bool:
+        """Advance the loading stage by the whole number of steps nearest ``duration`` (at
+        least one); False when the state became non-finite."""
+        n = max(1, int(round(duration / self.dt)))
+        return self.advance(n) == n
+
+    def stats(self) -> dict:
+        """JSON-ready figures of the stepping for ``summary.json`` (none for a fixed step)."""
+        return {}
 
     def relax(self, v_tol: float, t_max: float, chunk: int = 200,
               on_chunk=None, on_progress=None) -> float:
@@ -155,7 +172,7 @@ class ContactLoop:
             done = self._advance(chunk, t, False)
             if on_chunk is not None:
                 on_chunk(time.perf_counter() - t0, done)
-            t += done * self.dt
+            t += self._time_of(done)
             if done < chunk or not np.all(np.isfinite(self.v)):
                 raise RuntimeError(f"relaxation blew up at t = {t:g} (dt = {self.dt:g})")
             max_speed = float(np.max(np.abs(self.v)))
@@ -278,6 +295,11 @@ class ContactLoop:
 
     def elastic_energy(self) -> float:
         return 0.5 * float(self.u @ (self.matrices.K @ self.u))
+
+    @property
+    def step_size(self) -> float:
+        """The step the last step took (time units)."""
+        return self.dt
 
     def discrete_energy(self) -> float:
         """``1/2 v M v + 1/2 u^{n+1} K u^n``: the energy the scheme's work budget closes on."""

@@ -9,6 +9,7 @@ from ..mesh import BlockMesh
 from ..params import OPERATORS_OF, SimulationParams
 from .csr import CsrOperator
 from .explicit import ContactLoop
+from .adaptive import AdaptiveLoop
 from .implicit import ImplicitViscosityLoop
 from .stencil import StencilOperator, build_stencil
 
@@ -30,7 +31,9 @@ def make_loop(params: SimulationParams, block: BlockMesh, matrices: Matrices,
     Returns
     -------
     ContactLoop
-        An :class:`ImplicitViscosityLoop` for ``integrator="implicit"``.
+        An :class:`ImplicitViscosityLoop` for ``integrator="implicit"``, an
+        :class:`~skfric.stepping.adaptive.AdaptiveLoop` for ``"adaptive"`` (its tolerance
+        ``tol`` times the displacement scale ``P_ext H / E``).
 
     ``params.numerics`` has checked that its integrator runs with its operator; an
     operator of None is the integrator's own (:data:`skfric.params.OPERATORS_OF`).
@@ -41,5 +44,9 @@ def make_loop(params: SimulationParams, block: BlockMesh, matrices: Matrices,
             dt, params.loading.v_rod)
     if num.integrator == "implicit":
         return ImplicitViscosityLoop(*args)
+    if num.integrator == "adaptive":
+        scale = params.loading.p_ext * params.geometry.H / params.material.E
+        return AdaptiveLoop(*args, block=block, tol_length=num.tol * scale,
+                            dt_max=num.dt_max)
     return ContactLoop(*args, operator=StencilOperator(build_stencil(block, params.material))
                        if operator == "stencil" else CsrOperator(matrices))

@@ -127,8 +127,10 @@ def interface_pgs(dt, rod_on, n_bottom, n_rod, u_b, free_b, G, g_diag, slip, law
 
     Returns
     -------
-    int
-        Number of sweeps done. ``v_out``: interface velocities at the end.
+    sweeps : int
+        Number of sweeps done.
+    converged : bool
+        Whether the last sweep met ``tol``. ``v_out``: interface velocities at the end.
     """
     nb3 = 3 * n_bottom
     n = nb3 + n_rod
@@ -139,6 +141,7 @@ def interface_pgs(dt, rod_on, n_bottom, n_rod, u_b, free_b, G, g_diag, slip, law
             acc += G[i, j] * p[j]
         v_out[i] = acc
     sweeps = 0
+    converged = False
     for sweep in range(max_sweeps):
         sweeps += 1
         change = 0.0
@@ -189,8 +192,9 @@ def interface_pgs(dt, rod_on, n_bottom, n_rod, u_b, free_b, G, g_diag, slip, law
             change = max(change, abs(dpx), abs(dpy))
             scale = max(scale, abs(px), abs(py))
         if change <= tol * scale:
+            converged = True
             break
-    return sweeps
+    return sweeps, converged
 
 
 class ImplicitViscosityLoop(ContactLoop):
@@ -309,7 +313,7 @@ class ImplicitViscosityLoop(ContactLoop):
         bz = 3 * self.bottom_nodes + 2
         self._state0[:] = self.law_state
         rod_target = (self.rod_u0 + self.v_rod * (t + dt) - self.u[self.rod_dofs]) / dt
-        sweeps = interface_pgs(dt, rod_on, nb, self.rod_dofs.size, self.u[bz], free_B,
+        sweeps, _ = interface_pgs(dt, rod_on, nb, self.rod_dofs.size, self.u[bz], free_B,
                                self._G, self._g_diag, self.law.slip, self.law_params,
                                self.law_state, self._state0, rod_target, self._p, self._vB,
                                self.speed, self.max_sweeps, self.tol)
