@@ -1,0 +1,111 @@
+"""Run the adaptive and the explicit integrator side by side on the same cases.
+
+Usage (dimensionless units H = rho = E = 1)::
+
+    python benchmarks/adaptive_vs_explicit.py --case default --u-end 0.07 --out RESULTS.json
+    python benchmarks/adaptive_vs_explicit.py --case L1_W1_P0.004 L1_W1_P0.012 --u-end 0.06
+    python benchmarks/adaptive_vs_explicit.py --case default --tol 1e-3 5e-4 --skip-explicit
+
+Each case runs from the frictionless static state (``relax="static"``, the same start for
+both integrators) with one numba thread, explicit first, then the adaptive integrator at
+each ``--tol``, in the same process, so the wall times compare on the same (possibly shared)
+machine. For every bulk slip event the table gives ``mu_M``, the ``U`` of its peak,
+``A_c/A_0`` and the smallest ``F_T/F_N`` after the drop, with the adaptive run's deviation
+from the explicit one; the last columns are wall time and steps. ``--out`` appends one JSON
+record per run (with each run's summary entries) to a file, so an interrupted campaign keeps
+what it finished; ``--runs DIR`` keeps the run folders (to resume or plot them).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import skfric
+from skfric.presets import preset
+
+#: Named cases of the accuracy study: block and pressure (the preset's other values).
+CASES = {
+    "default": dict(),
+    "L1_W1_P0.004": dict(W=1.0, p_ext=0.004),
+    "L1_W1_P0.012": dict(W=1.0, p_ext=0.012),
+    "L4_W1_P0.006": dict(L=4.0, W=1.0),
+    "L0.5_W0.5_P0.006": dict(L=0.5, W=0.5),
+}
+
+
+def bulk_events(summary: dict) -> list[dict]:
+    """``mu_m``, ``U_peak``, ``area_c`` and ``ratio_min`` of each bulk event of a run."""
+    return [{k: e[k] for k in ("mu_m", "U_peak", "area_c", "ratio_min")}
+            for e in summary["events"] if e["bulk"]]
+
+
+def run_case(name: str, integrator: str, tol: float | None, u_end: float, dx: float,
+             runs: Path | None) -> dict:
+    """One run; its figures as a JSON-ready record."""
+    params = preset(dx=dx, u_end=u_end, **CASES[name]).replace(numerics__relax="static")
+    if integrator == "adaptive":
+        params = params.replace(numerics__integrator="adaptive", numerics__tol=tol)
+    out = None if runs is None else runs / f"{name}_dx{dx:g}_{integrator}{tol or ''}"
+    t0 = time.perf_counter()
+    result = skfric.Simulation(params).run(out=out, threads=1)
+    s = result.summary
+    return {"case": name, "dx": dx, "u_end": u_end, "integrator": integrator, "tol": tol,
+            "wall_s": time.perf_counter() - t0, "steps": s["steps"],
+            "bulk": bulk_events(s), "integrator_stats": s["integrator_stats"],
+            "status": s["status"]}
+
+
+def compare(record: dict, reference: dict | None) -> str:
+    """One line of the table per bulk event, deviations against ``reference``."""
+    lines = []
+    for k, ev in enumerate(record["bulk"]):
+        text = (f"{record['case']:>18} {record['integrator']:>9} {record['tol'] or '':>7} "
+                f"#{k + 1}  mu_M {ev['mu_m']:.4f}  U {ev['U_peak']:.5f}  "
+                f"A_c/A0 {ev['area_c']:.3f}  min {ev['ratio_min']:.4f}")
+        if reference is not None and k < len(reference["bulk"]):
+            ref = reference["bulk"][k]
+            text += (f"   d mu_M {100 * (ev['mu_m'] / ref['mu_m'] - 1):+.2f} %"
+                     f"  d U {100 * (ev['U_peak'] / ref['U_peak'] - 1):+.2f} %"
+                     f"  d A_c {ev['area_c'] - ref['area_c']:+.3f}"
+                     f"  d min {ev['ratio_min'] - ref['ratio_min']:+.4f}")
+        lines.append(text)
+    speed = "" if reference is None else f"  ({reference['wall_s'] / record['wall_s']:.1f}x)"
+    lines.append(f"{record['case']:>18} {record['integrator']:>9} {record['tol'] or '':>7} "
+                 f"wall {record['wall_s']:.1f} s{speed}, {record['steps']} steps, "
+                 f"{len(record['bulk'])} bulk events")
+    return "\n".join(lines)
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--case", nargs="+", default=["default"], choices=sorted(CASES))
+    ap.add_argument("--tol", nargs="+", type=float,
+                    default=[skfric.Numerics().tol], help="adaptive tolerances")
+    ap.add_argument("--u-end", type=float, default=0.07)
+    ap.add_argument("--dx", type=float, default=0.1)
+    ap.add_argument("--skip-explicit", action="store_true",
+                    help="only the adaptive runs (no deviations shown)")
+    ap.add_argument("--out", type=Path, help="JSON lines file to append the records to")
+    ap.add_argument("--runs", type=Path, help="folder for the run folders")
+    a = ap.parse_args(argv)
+    for name in a.case:
+        reference = None
+        if not a.skip_explicit:
+            reference = run_case(name, "explicit", None, a.u_end, a.dx, a.runs)
+            _emit(reference, None, a.out)
+        for tol in a.tol:
+            _emit(run_case(name, "adaptive", tol, a.u_end, a.dx, a.runs), reference, a.out)
+
+
+def _emit(record: dict, reference: dict | None, out: Path | None) -> None:
+    print(compare(record, reference), flush=True)
+    if out is not None:
+        with open(out, "a") as fh:
+            fh.write(json.dumps(record) + "\n")
+
+
+if __name__ == "__main__":
+    main()
