@@ -97,7 +97,8 @@ def _set_velocity(S, i, dv, v, p):
 
 
 @numba.njit(cache=True)
-def interface_gs(h, dt_law, rod_on, n_bottom, n_rod, u_b, free_b, S, s_diag, slip, law_params,
+def interface_gs(h, dt_law, rod_on, n_bottom, n_rod, u_b, free_b, S, s_diag, s_t, slip,
+                 law_params,
                  law_state, state0, rod_target, v, p, speed, mu_out, max_sweeps, tol_v):
     """Gauss-Seidel on the interface velocities for the rod, contact and friction.
 
@@ -134,6 +135,9 @@ def interface_gs(h, dt_law, rod_on, n_bottom, n_rod, u_b, free_b, S, s_diag, sli
         Interface Schur complement (impulse per velocity, symmetric).
     s_diag : ndarray, shape (n,)
         Its diagonal.
+    s_t : ndarray, shape (n_bottom,)
+        Each bottom node's tangential stiffness (the mean of its free tangential DOFs'
+        diagonal entries).
     slip, law_params, law_state
         The law's slip kernel, parameters and state (updated in place).
     state0 : ndarray
@@ -185,7 +189,7 @@ def interface_gs(h, dt_law, rod_on, n_bottom, n_rod, u_b, free_b, S, s_diag, sli
             pz = max(p[iz], 0.0)
             ix = 3 * b
             iy = ix + 1
-            st = 0.5 * (s_diag[ix] + s_diag[iy])
+            st = s_t[b]
             wx = v[ix] - p[ix] / st
             wy = v[iy] - p[iy] / st
             w = np.sqrt(wx * wx + wy * wy)
@@ -225,6 +229,9 @@ class StepSystem:
         Interface DOFs: ``3 n_bottom`` bottom DOFs (x, y, z per bottom node), then the rod
         DOFs.
     n_bottom : int
+    fixed : ndarray or None
+        DOFs held at zero (a symmetry plane's normal displacement); their rows and columns
+        of ``A`` become the identity's.
 
     Attributes
     ----------
@@ -240,11 +247,17 @@ class StepSystem:
     """
 
     def __init__(self, h: float, theta: float, matrices: Matrices, order: np.ndarray,
-                 b_dofs: np.ndarray, n_bottom: int):
+                 b_dofs: np.ndarray, n_bottom: int, fixed: np.ndarray | None = None):
         t0 = time.perf_counter()
         self.h = float(h)
         th = theta * h
-        A = (sp.diags(matrices.mass) + th * matrices.C + (th * th) * matrices.K).tocsc()
+        A = (sp.diags(matrices.mass) + th * matrices.C + (th * th) * matrices.K).tocsr()
+        fixed = np.zeros(0, np.int64) if fixed is None else np.asarray(fixed, np.int64)
+        if fixed.size:  # held at zero: a row and column of the identity
+            keep = np.ones(A.shape[0])
+            keep[fixed] = 0.0
+            A = sp.diags(keep) @ A @ sp.diags(keep) + sp.diags(1.0 - keep)
+        A = A.tocsc()
         self.solver = _BandedCholesky(A, perm=order)
         n, n_b = A.shape[0], 3 * n_bottom
         # the trailing block of the factor: L_bb with S_b = L_bb L_bb^T (bottom only)
@@ -273,6 +286,9 @@ class StepSystem:
         G = 0.5 * (G + G.T)
         self.S = np.ascontiguousarray(np.linalg.inv(G))
         self.s_diag = np.ascontiguousarray(np.diag(self.S))
+        tangential = self.s_diag[:n_b].reshape(n_bottom, 3)[:, :2]
+        free_t = ~np.isin(b_dofs[:n_b], fixed).reshape(n_bottom, 3)[:, :2]
+        self.s_t = (tangential * free_t).sum(axis=1) / np.maximum(free_t.sum(axis=1), 1)
         self.setup_s = time.perf_counter() - t0
         self.nbytes = int(band.nbytes + self.S.nbytes)
 
@@ -306,6 +322,9 @@ class AdaptiveLoop(ContactLoop):
         more than ``interface_tol * tol_length`` over the step.
     memory_bytes : float
         The rungs' systems kept at most (least recently used dropped first).
+    fixed_dofs : ndarray or None
+        DOFs held at zero displacement and velocity (a symmetry plane's normal component);
+        ``u`` must be zero there at the start.
 
     Attributes
     ----------
@@ -324,9 +343,11 @@ class AdaptiveLoop(ContactLoop):
     def __init__(self, matrices, f_ext, bottom_nodes, rod_dofs, law, dt, v_rod,
                  block: BlockMesh, tol_length: float, dt_max: float | None = None,
                  mu_tol: float = 0.01, max_sweeps: int = 200,
-                 interface_tol: float = 0.01,
-                 memory_bytes: float = 4e9):
+                 interface_tol: float = 0.01, memory_bytes: float = 4e9,
+                 fixed_dofs: np.ndarray | None = None):
         super().__init__(matrices, f_ext, bottom_nodes, rod_dofs, law, dt, v_rod)
+        self.fixed_dofs = np.zeros(0, np.int64) if fixed_dofs is None else np.asarray(
+            fixed_dofs, dtype=np.int64)
         if not tol_length > 0.0:
             raise ValueError(f"tol_length = {tol_length!r} is outside the allowed range "
                              "(0, inf)")
@@ -377,7 +398,7 @@ class AdaptiveLoop(ContactLoop):
         sys_ = self._systems.get(rung)
         if sys_ is None:
             sys_ = StepSystem(self.dt * LADDER_RATIO ** rung, THETA, self.matrices, self._order,
-                              self.b_dofs, self.bottom_nodes.size)
+                              self.b_dofs, self.bottom_nodes.size, self.fixed_dofs)
             self.setups += 1
             self.setup_s += sys_.setup_s
             self._systems[rung] = sys_
@@ -510,7 +531,9 @@ class AdaptiveLoop(ContactLoop):
         th = THETA * h
         K, C = self.matrices.K, self.matrices.C
         nb = self.bottom_nodes.size
-        dv_free = sys_.solve(h * (self.f_ext - K @ (u + th * v) - C @ v))
+        rhs = h * (self.f_ext - K @ (u + th * v) - C @ v)
+        rhs[self.fixed_dofs] = 0.0
+        dv_free = sys_.solve(rhs)
         free_B = v[B] + dv_free[B]
         bz = 3 * self.bottom_nodes + 2
         u_pre = u + (h - th) * v  # u^{n+1} = u_pre + theta h v^{n+1}
@@ -523,6 +546,7 @@ class AdaptiveLoop(ContactLoop):
         # converged: the velocities' error moves the nodes by 1 % of the step's tolerance
         sweeps, converged = interface_gs(
             th, h, rod_on, nb, self.rod_dofs.size, u_pre[bz], free_B, sys_.S, sys_.s_diag,
+            sys_.s_t,
             self.law.slip, self.law_params, self.law_state, self._state0, rod_target, v_B,
             p, speed, mu, self.max_sweeps, self.interface_tol * self.tol_length / th)
         self.sweeps_last = sweeps
