@@ -361,6 +361,8 @@ class AdaptiveLoop(ContactLoop):
         self.mu_tol = float(mu_tol)
         self.memory_bytes = float(memory_bytes)
         self._order = interface_last_order(block)
+        self._K_rod = sp.csr_matrix(matrices.K)[self.rod_dofs]
+        self._C_rod = sp.csr_matrix(matrices.C)[self.rod_dofs]
         bdofs = (3 * self.bottom_nodes[:, None] + np.arange(3)).ravel()
         self.b_dofs = np.concatenate([bdofs, self.rod_dofs]).astype(np.int64)
         self._systems: OrderedDict[int, StepSystem] = OrderedDict()
@@ -590,7 +592,11 @@ class AdaptiveLoop(ContactLoop):
         pb = p_true[:3 * nb].reshape(nb, 3)
         self.normal[:] = pb[:, 2] / h
         self.traction[:] = pb[:, :2] / h
-        self.rod_force[:] = p_true[3 * nb:] / h if rod_on else 0.0
+        # the rod's reaction at the step's end from the state (the impulse over the step
+        # is the force at about t + theta h: F_T would lag by (1 - theta) h v_rod dF/dU)
+        rod = self.rod_dofs
+        self.rod_force[:] = (self.matrices.mass[rod] * dv[rod] / h + self._C_rod @ self.v
+                             + self._K_rod @ self.u - self.f_ext[rod]) if rod_on else 0.0
         self.speed[:] = speed
         self._mu[:] = mu
         self._force_B[:] = p_true / h
