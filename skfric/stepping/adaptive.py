@@ -1,32 +1,43 @@
 """The adaptive implicit contact loop (``integrator="adaptive"``).
 
-Backward Euler in the elasticity and the damping, the interface impulses ``p`` (rod, contact,
-friction; force x step) solved on the exactly condensed interface::
+The theta-method in the elasticity and the damping (``THETA`` = 0.52), the contact and
+friction impulses ``p`` (force x step) solved on the exactly condensed interface, the rod
+held at its prescribed motion::
 
-    A(h) (v^{n+1} - v^n) = h (f_ext - K (u^n + h v^n) - C v^n) + p,   A(h) = M + h C + h^2 K
-    u^{n+1} = u^n + h v^{n+1}
+    A (v^{n+1} - v^n) = h (f_ext - K (u^n + theta h v^n) - C v^n) + p,
+    A = M + theta h C + (theta h)^2 K,
+    u^{n+1} = u^n + h ((1 - theta) v^n + theta v^{n+1})
 
-Why backward Euler: it is L-stable (neither the elastic nor the viscous modes bound the step),
-and it is exact for the steady creep of a block pushed at constant speed (``u`` linear in
-``t``), so that its error estimate vanishes while the interface sticks or creeps and the
-step can grow by orders of magnitude there. Its error per step,
-``(h / 2) max |v^{n+1} - v^n|`` (the difference to the explicit Euler displacement), is kept
-below ``tol_length``; a step above it, or one whose interface solve did not converge, is
-rejected and taken again with a smaller step, never accepted.
+Why this scheme: with ``theta > 1/2`` it is A-stable (neither the elastic nor the viscous
+modes bound the step) and damps the stiffest modes by ``(1 - theta) / theta`` per step; it
+is exact for the steady creep of a block pushed at constant speed (``u`` linear in ``t``),
+so its error estimate vanishes while the interface sticks and the step grows by orders of
+magnitude there. Backward Euler (``theta = 1``) was tried first: its numerical damping
+wrongly stabilises growing modes with ``lambda h > 2`` and delayed the first bulk slip of a
+small block by 1.2 % in ``mu_M`` at every tolerance tried; at ``theta = 0.52`` only modes with
+``lambda h > 50`` are affected, and the same block came within 0.3 % of the explicit loop
+(``docs/performance.md``).
 
-The steps lie on a geometric ladder ``h_k = h_min 2^k`` (``h_min`` the explicit stable step),
-so that a few factorisations of ``A(h)`` serve a whole run: each rung's system is built once
-(:class:`StepSystem`) and kept while memory allows. A rung's system is one banded Cholesky
-factor of ``A`` with the bottom layer of nodes ordered last, whose trailing block gives the
-bottom's Schur complement; the interface compliance ``G = (A^-1)_BB`` (dense) follows from it
-and from one solve per rod DOF. The interface is solved by the projected Gauss-Seidel of
-the implicit loop (:func:`~skfric.stepping.implicit.interface_pgs`), with every law's slip
-kernel.
+Steps are rejected, and taken again smaller, when the local error estimate of the
+displacement exceeds ``tol_length``, when a node's friction coefficient changes by more than
+``mu_tol`` (the interface's own scale: the precursors' slip weakens it), or when the
+interface solve did not converge; a rejection is never accepted silently, and the counts are
+kept. At the smallest step (the explicit stable step, which resolves everything the explicit
+loop resolves) the error estimates are not enforced, but the interface solve still is.
 
-Energy: with the works taken at ``v^{n+1}``, ``E = 1/2 v M v + 1/2 u K u`` changes by the
-works minus the viscous dissipation minus the scheme's own dissipation
-``1/2 dv M dv + 1/2 du K du`` (``dv``, ``du``: the changes of the step), which the loop
-accumulates in ``energy[D_NUMERICAL]``; the budget closes to round-off.
+The steps lie on a geometric ladder ``h_k = h_min 2^k``, so that a few factorisations of
+``A`` serve a whole run: each rung's system (:class:`StepSystem`) is built once and kept while
+memory allows. It is one banded Cholesky factor of ``A`` with the bottom layer of nodes
+ordered last, so the factor's trailing block ``L_bb`` is the Cholesky factor of the
+bottom's Schur complement ``S = L_bb L_bb^T``. A step then costs one forward and one back
+substitution: the forward one gives the bottom's free velocities, the interface is solved
+with ``S`` (:func:`interface_gs`, every law's slip kernel), and the back substitution, with
+the bottom's velocities put into the trailing block, gives every other velocity.
+
+Energy: ``E = 1/2 v M v + 1/2 u K u`` changes by the works at ``(1 - theta) v^n + theta
+v^{n+1}`` minus the viscous dissipation minus the scheme's own
+``(theta - 1/2) (dv M dv + du K du)``, which the loop accumulates in ``energy[D_NUMERICAL]``;
+the budget closes to round-off.
 
 Units: dimensionless, ``H = rho = E = 1``.
 """
@@ -48,6 +59,8 @@ from .constraints import D_NUMERICAL, D_VISCOUS, W_CONTACT, W_FRICTION, W_PRESSU
 from .explicit import ContactLoop
 from .implicit import _BandedCholesky
 
+_f8 = numba.float64[:]
+
 #: Weight of the step's end in the theta-method (1: backward Euler). Above 1/2 the stiff modes
 #: decay, by ``(1 - theta) / theta`` per step at most (0.82); below 1 an unstable mode is
 #: damped wrongly only where ``lambda h > 1 / (theta - 1/2)`` (20; backward Euler: 2).
@@ -55,9 +68,9 @@ THETA = 0.52
 
 #: Ratio of two neighbouring rungs of the step ladder.
 LADDER_RATIO = 2.0
-#: A step is accepted when its error estimate is at most ``tol_length``; the next step
-#: climbs one rung when the estimate was below this fraction of it (backward Euler's error
-#: grows as ``h^2``, so twice the step gives four times the estimate) on two steps in a row.
+#: The next step climbs one rung when the displacement's error estimate was below this
+#: fraction of its tolerance (it grows as ``h^2``: twice the step gives four times it) and
+#: the friction coefficients' change below twice it (it grows as ``h``), two steps in a row.
 GROW_BELOW = 0.2
 #: Rod displacement per step at most this fraction of ``dx``: the interface is resolved in
 #: space as the rod moves, whatever the error estimate says.
@@ -97,24 +110,22 @@ def _set_velocity(S, i, dv, v, p):
 
 
 @numba.njit(cache=True)
-def interface_gs(h, dt_law, rod_on, n_bottom, n_rod, u_b, free_b, S, s_diag, s_t, slip,
-                 law_params,
-                 law_state, state0, rod_target, v, p, speed, mu_out, max_sweeps, tol_v):
-    """Gauss-Seidel on the interface velocities for the rod, contact and friction.
+def interface_gs(h, dt_law, u_b, free_b, S, s_t, slip, law_params, law_state, state0, v, p,
+                 speed, mu_out, max_sweeps, tol_v):
+    """Gauss-Seidel on the bottom's velocities for the contact and friction.
 
-    The interface impulses are ``p = S (v - free_b)`` with ``S`` the interface's Schur
-    complement of the step matrix (its stiffness per unit velocity) and ``free_b`` the
-    velocities without impulses. Each sweep sets, node by node, the rod DOFs to their
-    prescribed velocity (``rod_on``; else their impulse to zero), the normal velocity by the
-    unilateral rule (``u_z + h v_z >= 0``, the impulse compressive), and the tangential pair
-    through the law's slip kernel with the node's own stiffness ``s_t = (S_xx + S_yy) / 2``:
-    the trial velocity is ``w = v - p / s_t`` (the node's impulse taken off), the kernel
-    gives the speed ``s`` along ``w``. At the fixed point the kernel's balance holds with
-    the true impulses; ``s_t`` only sets the convergence.
+    The impulses on the bottom DOFs are ``p = S (v - free_b)``, ``S`` the bottom's Schur
+    complement of the step matrix (impulse per velocity) and ``free_b`` the velocities
+    without impulses. Each sweep sets, node by node, the normal velocity by the unilateral
+    rule (``u_b + h v_z >= 0``; closed: the impulse compressive) and the tangential pair
+    through the law's slip kernel with the node's own stiffness ``s_t``: the trial velocity
+    is ``w = v - p / s_t`` (the node's impulse taken off), the kernel gives the speed along
+    ``w``. At the fixed point the kernel's balance holds with the true impulses; ``s_t``
+    sets only the convergence.
 
-    In velocity form a DOF held by its constraint (in contact, or the rod) is set directly,
-    and a sticking node's friction stiffness dominates its equation, so the sweeps converge
-    fast where the interface mostly sticks (in impulses,
+    In velocity form a DOF held by its constraint (a closed contact) is set directly and a
+    sticking node's friction stiffness dominates its equation, so the sweeps converge fast
+    where the interface mostly sticks (in impulses,
     :func:`~skfric.stepping.implicit.interface_pgs`, the elastic compliance couples every
     node there).
 
@@ -124,32 +135,26 @@ def interface_gs(h, dt_law, rod_on, n_bottom, n_rod, u_b, free_b, S, s_diag, s_t
         The step's weight of the new velocity (time units): ``u^{n+1} = u_b + h v``.
     dt_law : float
         The step, for the law's state variables (time units).
-    rod_on : bool
-        Whether the rod DOFs are prescribed.
-    n_bottom, n_rod : int
     u_b : ndarray, shape (n_bottom,)
-        ``u_z`` of the bottom nodes less their new velocity's part (length units).
-    free_b : ndarray, shape (n,)
-        Interface velocities without impulses (speed units); ``n = 3 n_bottom + n_rod``.
-    S : ndarray, shape (n, n)
-        Interface Schur complement (impulse per velocity, symmetric).
-    s_diag : ndarray, shape (n,)
-        Its diagonal.
+        ``u_z`` of the bottom nodes at the step's end less the new velocity's part
+        (length units).
+    free_b : ndarray, shape (3 n_bottom,)
+        Bottom velocities (x, y, z per node) without impulses (speed units).
+    S : ndarray, shape (3 n_bottom, 3 n_bottom)
+        Bottom Schur complement (mass units, symmetric).
     s_t : ndarray, shape (n_bottom,)
-        Each bottom node's tangential stiffness (the mean of its free tangential DOFs'
-        diagonal entries).
+        Each node's tangential stiffness (the mean of its free tangential DOFs' diagonal
+        entries of ``S``).
     slip, law_params, law_state
         The law's slip kernel, parameters and state (updated in place).
     state0 : ndarray
         The law state at the start of the step; reset before each kernel call.
-    rod_target : ndarray, shape (n_rod,)
-        Prescribed rod velocities.
-    v : ndarray, shape (n,)
-        Interface velocities: in, the initial guess; out, the solution.
-    p : ndarray, shape (n,)
+    v : ndarray, shape (3 n_bottom,)
+        Velocities: in, the initial guess; out, the solution.
+    p : ndarray, shape (3 n_bottom,)
         Out: the impulses ``S (v - free_b)`` (force x time).
     speed, mu_out : ndarray, shape (n_bottom,)
-        Out: slip speed and friction coefficient of each bottom node.
+        Out: slip speed and friction coefficient of each node.
     max_sweeps : int
     tol_v : float
         Converged when a sweep changes no velocity by more than ``tol_v``.
@@ -159,8 +164,8 @@ def interface_gs(h, dt_law, rod_on, n_bottom, n_rod, u_b, free_b, S, s_diag, s_t
     sweeps : int
     converged : bool
     """
-    nb3 = 3 * n_bottom
-    n = nb3 + n_rod
+    n_bottom = u_b.size
+    n = 3 * n_bottom
     for i in range(n):
         acc = 0.0
         for j in range(n):
@@ -171,22 +176,14 @@ def interface_gs(h, dt_law, rod_on, n_bottom, n_rod, u_b, free_b, S, s_diag, s_t
     for sweep in range(max_sweeps):
         sweeps += 1
         change = 0.0
-        for r in range(n_rod):
-            i = nb3 + r
-            target = rod_target[r] if rod_on else v[i] - p[i] / s_diag[i]
-            dv = target - v[i]
-            if dv != 0.0:
-                _set_velocity(S, i, dv, v, p)
-            change = max(change, abs(dv))
         for b in range(n_bottom):
             iz = 3 * b + 2
-            wz = v[iz] - p[iz] / s_diag[iz]
+            wz = v[iz] - p[iz] / S[iz, iz]
             vz = -u_b[b] / h if u_b[b] + h * wz < 0.0 else wz
             dv = vz - v[iz]
             if dv != 0.0:
                 _set_velocity(S, iz, dv, v, p)
             change = max(change, abs(dv))
-            pz = max(p[iz], 0.0)
             ix = 3 * b
             iy = ix + 1
             st = s_t[b]
@@ -195,7 +192,7 @@ def interface_gs(h, dt_law, rod_on, n_bottom, n_rod, u_b, free_b, S, s_diag, s_t
             w = np.sqrt(wx * wx + wy * wy)
             for k in range(law_state.shape[0]):
                 law_state[k, b] = state0[k, b]
-            s, mu = slip(w, pz / st, dt_law, law_params, b, law_state)
+            s, mu = slip(w, max(p[iz], 0.0) / st, dt_law, law_params, b, law_state)
             sc = s / w if w > 0.0 else 0.0
             speed[b] = s
             mu_out[b] = mu
@@ -213,107 +210,123 @@ def interface_gs(h, dt_law, rod_on, n_bottom, n_rod, u_b, free_b, S, s_diag, s_t
 
 
 class StepSystem:
-    """The factorised step system of one step size ``h`` and its interface compliance.
+    """The factorised step matrix of one step size and the bottom's Schur complement.
 
     Parameters
     ----------
     h : float
         Step (time units).
     theta : float
-        The weight of the step's end (:data:`THETA`): the matrix is
-        ``A = M + theta h C + (theta h)^2 K``.
+        The weight of the step's end (:data:`THETA`): ``A = M + theta h C + (theta h)^2 K``.
     matrices : Matrices
     order : ndarray
         :func:`interface_last_order` of the block.
-    b_dofs : ndarray
-        Interface DOFs: ``3 n_bottom`` bottom DOFs (x, y, z per bottom node), then the rod
-        DOFs.
-    n_bottom : int
-    fixed : ndarray or None
-        DOFs held at zero (a symmetry plane's normal displacement); their rows and columns
-        of ``A`` become the identity's.
+    bottom_dofs : ndarray, shape (3 n_bottom,)
+        The bottom DOFs, x, y, z per node.
+    held : ndarray
+        DOFs whose velocity change the step prescribes (the rod's while it pushes, a
+        symmetry plane's normal one): their rows and columns of ``A`` become the
+        identity's, and their coupling to the others moves to the right-hand side.
 
     Attributes
     ----------
-    S : ndarray, shape (n_B, n_B)
-        The interface's Schur complement of ``A``, the inverse of its compliance
-        ``G = (A^-1)_BB`` (impulse per velocity, mass units).
-    s_diag : ndarray
-        Diagonal of ``S``.
+    S : ndarray, shape (3 n_bottom, 3 n_bottom)
+        The bottom's Schur complement of ``A`` (impulse per velocity, mass units).
+    s_t : ndarray, shape (n_bottom,)
+        Each bottom node's tangential stiffness (the mean of ``S``'s diagonal over its free
+        tangential DOFs).
     setup_s : float
         Wall time of the set-up (seconds).
     nbytes : int
-        Memory of the factor and the dense matrices (bytes).
+        Memory of the factor and ``S`` (bytes).
     """
 
     def __init__(self, h: float, theta: float, matrices: Matrices, order: np.ndarray,
-                 b_dofs: np.ndarray, n_bottom: int, fixed: np.ndarray | None = None):
+                 bottom_dofs: np.ndarray, held: np.ndarray):
         t0 = time.perf_counter()
         self.h = float(h)
         th = theta * h
-        A = (sp.diags(matrices.mass) + th * matrices.C + (th * th) * matrices.K).tocsr()
-        fixed = np.zeros(0, np.int64) if fixed is None else np.asarray(fixed, np.int64)
-        if fixed.size:  # held at zero: a row and column of the identity
-            keep = np.ones(A.shape[0])
-            keep[fixed] = 0.0
-            A = sp.diags(keep) @ A @ sp.diags(keep) + sp.diags(1.0 - keep)
-        A = A.tocsc()
+        A = (sp.diags(matrices.mass) + th * matrices.C + (th * th) * matrices.K).tocsc()
+        n, n_b = A.shape[0], bottom_dofs.size
+        self.held = np.asarray(held, dtype=np.int64)
+        free = np.ones(n)
+        free[self.held] = 0.0
+        #: the held DOFs' columns, their own rows zeroed: the right-hand side's correction;
+        #: transposed, their rows of the unmodified A: their impulses
+        self.A_held = sp.csc_matrix(A[:, self.held])
+        self._couple = sp.diags(free) @ self.A_held
+        A = sp.diags(free) @ A @ sp.diags(free) + sp.diags(1.0 - free)
         self.solver = _BandedCholesky(A, perm=order)
-        n, n_b = A.shape[0], 3 * n_bottom
-        # the trailing block of the factor: L_bb with S_b = L_bb L_bb^T (bottom only)
+        self.perm = self.solver.perm
         band, bw = self.solver.factor, self.solver.bandwidth
+        # the factor's trailing block L_bb (the bottom, in the factor's order): S = L_bb L_bb^T
         rows, cols = np.tril_indices(n_b)
-        keep = rows - cols <= bw
-        L_bb = np.zeros((n_b, n_b))
-        L_bb[rows[keep], cols[keep]] = band[(rows - cols)[keep], (n - n_b + cols)[keep]]
-        # trailing position -> place in b_dofs (bottom part)
+        inside = rows - cols <= bw
+        self.L_bb = np.zeros((n_b, n_b))
+        self.L_bb[rows[inside], cols[inside]] = band[(rows - cols)[inside],
+                                                     (n - n_b + cols)[inside]]
         where = np.empty(n, np.int64)
-        where[b_dofs[:n_b]] = np.arange(n_b)
-        at = where[order[n - n_b:]]
-        L_B = np.zeros((n_b, n_b))
-        L_B[at] = L_bb  # rows in b_dofs order: S_b = L_B L_B^T
-        # (A^-1)_bb = S_b^-1 = L_B^-T L_B^-1, by two triangular solves of the identity
-        Linv = sla.solve_triangular(L_bb, np.eye(n_b), lower=True)
-        G_bb_trail = Linv.T @ Linv
-        G = np.zeros((b_dofs.size, b_dofs.size))
-        G[np.ix_(at, at)] = G_bb_trail
-        for r in range(n_b, b_dofs.size):  # rod columns: A^-1 e_r
-            e = np.zeros(n)
-            e[b_dofs[r]] = 1.0
-            col = self.solver.solve(e)[b_dofs]
-            G[:, r] = col
-            G[r, :] = col
-        G = 0.5 * (G + G.T)
-        self.S = np.ascontiguousarray(np.linalg.inv(G))
-        self.s_diag = np.ascontiguousarray(np.diag(self.S))
-        tangential = self.s_diag[:n_b].reshape(n_bottom, 3)[:, :2]
-        free_t = ~np.isin(b_dofs[:n_b], fixed).reshape(n_bottom, 3)[:, :2]
-        self.s_t = (tangential * free_t).sum(axis=1) / np.maximum(free_t.sum(axis=1), 1)
+        where[bottom_dofs] = np.arange(n_b)
+        self.at = where[self.perm[n - n_b:]]  # trailing position -> bottom index
+        S = np.empty((n_b, n_b))
+        S[np.ix_(self.at, self.at)] = self.L_bb @ self.L_bb.T
+        self.S = np.ascontiguousarray(S)
+        diag = np.diag(self.S).reshape(-1, 3)[:, :2]
+        free_t = free[bottom_dofs].reshape(-1, 3)[:, :2]
+        self.s_t = (diag * free_t).sum(axis=1) / np.maximum(free_t.sum(axis=1), 1.0)
         self.setup_s = time.perf_counter() - t0
-        self.nbytes = int(band.nbytes + self.S.nbytes)
+        self.nbytes = int(band.nbytes + self.S.nbytes + self.L_bb.nbytes)
 
-    def solve(self, b: np.ndarray) -> np.ndarray:
-        """``A^-1 b``."""
-        return self.solver.solve(b)
+    def forward(self, rhs: np.ndarray, dv_held: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The forward substitution of ``A dv = rhs`` with the held DOFs' ``dv_held``.
+
+        Returns
+        -------
+        z : ndarray
+            ``L^-1`` of the permuted right-hand side (for :meth:`back`).
+        dv_free_b : ndarray, shape (3 n_bottom,)
+            The bottom's velocity change without impulses, in bottom order.
+        """
+        b = rhs - self._couple @ dv_held
+        b[self.held] = dv_held
+        z, info = sla.lapack.dtbtrs(self.solver.factor, b[self.perm], uplo="L", trans="N")
+        n_b = self.at.size
+        y = sla.solve_triangular(self.L_bb, z[-n_b:], lower=True, trans="T")
+        dv_free_b = np.empty(n_b)
+        dv_free_b[self.at] = y
+        return z, dv_free_b
+
+    def back(self, z: np.ndarray, dv_b: np.ndarray) -> np.ndarray:
+        """The back substitution with the bottom's velocity change ``dv_b`` (bottom order)
+        put into the trailing block: the whole ``dv`` (impulses on the bottom only)."""
+        n_b = self.at.size
+        y = z.copy()
+        y[-n_b:] = self.L_bb.T @ dv_b[self.at]
+        x, info = sla.lapack.dtbtrs(self.solver.factor, y, uplo="L", trans="T")
+        dv = np.empty_like(x)
+        dv[self.perm] = x
+        return dv
 
 
 class AdaptiveLoop(ContactLoop):
-    """The contact loop with backward Euler in ``K`` and ``C`` and error-controlled steps.
+    """The contact loop with the theta-method in ``K`` and ``C`` and error-controlled steps.
 
     Parameters
     ----------
     matrices, f_ext, bottom_nodes, rod_dofs, law, v_rod
         As for :class:`~skfric.stepping.ContactLoop`.
     dt : float
-        The smallest step, the ladder's first rung ``h_min`` (time units; the explicit
-        stable step is the natural one: nothing below it is ever needed).
+        The smallest step, the ladder's first rung (time units): the explicit stable step,
+        which resolves all the explicit loop resolves.
     block : BlockMesh
         The lattice (for the banded order) and ``dx``.
     tol_length : float
-        Largest error estimate of a step (length units).
+        Largest local error estimate of the displacement in a step (length units).
     dt_max : float or None
         Largest step (time units); None: the step that moves the rod
         ``ROD_STEP_OVER_DX dx``.
+    mu_tol : float
+        Largest change of a node's friction coefficient in a step.
     max_sweeps : int
         Gauss-Seidel sweeps per interface solve (:func:`interface_gs`); a solve that needs
         more is a rejected step.
@@ -356,27 +369,26 @@ class AdaptiveLoop(ContactLoop):
             dt_max = ROD_STEP_OVER_DX * block.geometry.dx / self.v_rod
         self.n_rungs = 1 + max(0, int(math.floor(math.log(dt_max / self.dt)
                                                  / math.log(LADDER_RATIO) + 1e-9)))
+        self.mu_tol = float(mu_tol)
         self.max_sweeps = int(max_sweeps)
         self.interface_tol = float(interface_tol)
-        self.mu_tol = float(mu_tol)
         self.memory_bytes = float(memory_bytes)
         self._order = interface_last_order(block)
+        self.b_dofs = (3 * self.bottom_nodes[:, None] + np.arange(3)).ravel()
         self._K_rod = sp.csr_matrix(matrices.K)[self.rod_dofs]
         self._C_rod = sp.csr_matrix(matrices.C)[self.rod_dofs]
-        bdofs = (3 * self.bottom_nodes[:, None] + np.arange(3)).ravel()
-        self.b_dofs = np.concatenate([bdofs, self.rod_dofs]).astype(np.int64)
-        self._systems: OrderedDict[int, StepSystem] = OrderedDict()
+        self._systems: OrderedDict[tuple[int, bool], StepSystem] = OrderedDict()
         self.setups = 0
         self.setup_s = 0.0
-        # controller state, kept in checkpoints: rung, accepted steps in a row at it,
-        # rejections (all, by the interface solve)
+        # kept in checkpoints: the controller (rung, accepted steps in a row at it,
+        # rejections: all, by the interface solve), the friction coefficients and the
+        # velocity change of the last step, and its size
         self._control = np.array([self.n_rungs - 1, 0, 0, 0], dtype=np.int64)
-        self._force_B = np.zeros(self.b_dofs.size)  # interface forces of the last step
-        self._mu = np.zeros(self.bottom_nodes.size)  # friction coefficients of the last step
-        self._dv_prev = np.zeros(self.u.size)  # velocity change of the last step
-        self._vB = np.zeros(self.b_dofs.size)
+        self._mu = np.zeros(self.bottom_nodes.size)
+        self._dv_prev = np.zeros(self.u.size)
+        self._last = np.zeros(1)
         self._state0 = self.law_state.copy()
-        self._last = np.zeros(1)  # the last accepted step (kept in checkpoints)
+        self.last_elapsed = 0.0
 
     # ------------------------------------------------------------------ the ladder
     @property
@@ -395,34 +407,33 @@ class AdaptiveLoop(ContactLoop):
     def rejected_pgs(self) -> int:
         return int(self._control[3])
 
-    def system(self, rung: int) -> StepSystem:
-        """The step system of ``rung``, built on first use and kept while memory allows."""
-        sys_ = self._systems.get(rung)
+    def system(self, rung: int, rod_on: bool) -> StepSystem:
+        """The step system of ``rung`` (the rod held or free), built on first use and kept
+        while memory allows."""
+        key = (rung, rod_on)
+        sys_ = self._systems.get(key)
         if sys_ is None:
-            sys_ = StepSystem(self.dt * LADDER_RATIO ** rung, THETA, self.matrices, self._order,
-                              self.b_dofs, self.bottom_nodes.size, self.fixed_dofs)
+            held = np.concatenate([self.fixed_dofs, self.rod_dofs if rod_on else []])
+            sys_ = StepSystem(self.dt * LADDER_RATIO ** rung, THETA, self.matrices,
+                              self._order, self.b_dofs, held.astype(np.int64))
             self.setups += 1
             self.setup_s += sys_.setup_s
-            self._systems[rung] = sys_
+            self._systems[key] = sys_
             while (len(self._systems) > 1
                    and sum(s.nbytes for s in self._systems.values()) > self.memory_bytes):
                 self._systems.popitem(last=False)
-        self._systems.move_to_end(rung)
+        self._systems.move_to_end(key)
         return sys_
 
     def checkpoint_arrays(self) -> dict:
-        """The controller (rung, streak, rejections) and the Gauss-Seidel impulses."""
-        return {"adaptive_control": self._control, "interface_force": self._force_B,
-                "friction_coefficient": self._mu, "velocity_change": self._dv_prev,
-                "last_step": self._last}
+        """The controller, the last step's friction coefficients, velocity change and size."""
+        return {"adaptive_control": self._control, "friction_coefficient": self._mu,
+                "velocity_change": self._dv_prev, "last_step": self._last}
 
     def start_from(self, u: np.ndarray, normal: np.ndarray | None = None) -> None:
-        """As :meth:`ContactLoop.start_from`; the controller starts from the top rung and
-        the interface forces from ``normal``."""
+        """As :meth:`ContactLoop.start_from`; the controller starts from the top rung."""
         super().start_from(u, normal)
         self._control[:] = (self.n_rungs - 1, 0, 0, 0)
-        self._force_B[:] = 0.0
-        self._force_B[2:3 * self.bottom_nodes.size:3] = self.normal
         self._mu[:] = 0.0
         self._dv_prev[:] = 0.0
         self._last[0] = 0.0
@@ -430,7 +441,7 @@ class AdaptiveLoop(ContactLoop):
     # ------------------------------------------------------------------ stepping
     def advance_for(self, duration: float) -> bool:
         """Advance the loading stage until ``t`` has grown by at least ``duration``; False
-        on a blow-up or an interface that does not converge even at the smallest step."""
+        when a step could not be taken (:attr:`failure` says why)."""
         t_end = self.t + duration
         while self.t < t_end:
             h = self._step(self.t, True)
@@ -477,33 +488,29 @@ class AdaptiveLoop(ContactLoop):
         return {"rejected": self.rejected, "rejected_interface": self.rejected_pgs,
                 "setups": self.setups, "setup_s": self.setup_s, "rungs": self.n_rungs,
                 "dt_min": self.dt, "dt_max": self.dt * LADDER_RATIO ** (self.n_rungs - 1),
-                "tol_length": self.tol_length}
+                "tol_length": self.tol_length, "mu_tol": self.mu_tol, "theta": THETA}
 
     def _step(self, t: float, rod_on: bool) -> float:
-        """One accepted step from time ``t``; its size, or 0 when none could be taken (a
-        rejection at the smallest step, or a non-finite state)."""
+        """One accepted step from time ``t``; its size, or 0 when none could be taken (the
+        interface solve failed at the smallest step, or the state is not finite)."""
         ctl = self._control
         while True:
             rung = int(ctl[0])
-            sys_ = self.system(rung)
-            (err_u, err_s), trial = self._try(sys_, t, rod_on)
+            sys_ = self.system(rung, rod_on)
+            (err_u, err_mu), trial = self._try(sys_, t, rod_on)
             if trial is not None:
                 break
             ctl[2] += 1
             if not np.isfinite(err_u):  # the interface solve did not converge
                 ctl[3] += 1
                 down = 1
-            else:  # aim at half the tolerance: the error grows as h^2, the speeds' change
-                down = max(1, math.ceil(0.5 * math.log2(max(2.0 * err_u, 1.0))),  # as h
-                           math.ceil(math.log2(max(2.0 * err_s, 1.0))))
+            else:  # aim at half the tolerances: the error grows as h^2, the mu change as h
+                down = max(1, math.ceil(0.5 * math.log2(max(2.0 * err_u, 1.0))),
+                           math.ceil(math.log2(max(2.0 * err_mu, 1.0))))
             if rung == 0:
-                self.failure = (
-                    f"the interface solve did not converge in {self.max_sweeps} sweeps"
-                    if not np.isfinite(err_u) else
-                    f"the error estimates are {err_u:.3g} and {err_s:.3g} x their "
-                    "tolerances") + (
-                    f" at the smallest step h = {sys_.h:.4g} (t = {t:.6g}); a larger tol "
-                    "or the explicit integrator")
+                self.failure = (f"the interface solve did not converge in {self.max_sweeps} "
+                                f"sweeps at the smallest step h = {sys_.h:.4g} (t = {t:.6g}); "
+                                "the explicit integrator runs without it")
                 return 0.0
             ctl[0] = max(0, rung - down)
             ctl[1] = 0
@@ -511,7 +518,7 @@ class AdaptiveLoop(ContactLoop):
         if not np.isfinite(self.v).all():
             return 0.0
         ctl[1] += 1
-        if (err_u < GROW_BELOW and err_s < 2.0 * GROW_BELOW and ctl[1] >= 2
+        if (err_u < GROW_BELOW and err_mu < 2.0 * GROW_BELOW and ctl[1] >= 2
                 and rung + 1 < self.n_rungs):
             ctl[0] = rung + 1
             ctl[1] = 0
@@ -523,92 +530,88 @@ class AdaptiveLoop(ContactLoop):
 
         Returns
         -------
-        err : float
-            Error estimate over ``tol_length``; inf when the interface solve did not
-            converge.
+        errors : tuple of float
+            The displacement's error estimate over ``tol_length`` and the largest change
+            of a friction coefficient over ``mu_tol``; both inf when the interface solve
+            did not converge.
         trial : tuple or None
-            ``(dv, p_true, v_B, speed)`` of an acceptable step, None for a rejected one.
+            ``(dv, p_b, speed, mu)`` of an acceptable step, None for a rejected one.
         """
         h, u, v, B = sys_.h, self.u, self.v, self.b_dofs
         th = THETA * h
         K, C = self.matrices.K, self.matrices.C
         nb = self.bottom_nodes.size
         rhs = h * (self.f_ext - K @ (u + th * v) - C @ v)
-        rhs[self.fixed_dofs] = 0.0
-        dv_free = sys_.solve(rhs)
-        free_B = v[B] + dv_free[B]
-        bz = 3 * self.bottom_nodes + 2
         u_pre = u + (h - th) * v  # u^{n+1} = u_pre + theta h v^{n+1}
+        dv_held = np.zeros(sys_.held.size)
+        if rod_on:  # the rod DOFs follow u0 + v_rod t
+            rod = self.rod_dofs
+            target = (self.rod_u0 + self.v_rod * (t + h) - u_pre[rod]) / th
+            dv_held[self.fixed_dofs.size:] = target - v[rod]
+        z, dv_free_b = sys_.forward(rhs, dv_held)
+        free_b = v[B] + dv_free_b
         self._state0[:] = self.law_state
-        rod_target = (self.rod_u0 + self.v_rod * (t + h) - u_pre[self.rod_dofs]) / th
-        v_B = v[B].copy()  # the last step's velocities: the new ones are close to them
-        p = np.empty(B.size)
+        v_b = v[B].copy()  # the last step's velocities: the new ones are close to them
+        p_b = np.empty(B.size)
         speed = np.empty(nb)
         mu = np.empty(nb)
-        # converged: the velocities' error moves the nodes by 1 % of the step's tolerance
+        # converged: the velocities' error moves the nodes by interface_tol of tol_length
         sweeps, converged = interface_gs(
-            th, h, rod_on, nb, self.rod_dofs.size, u_pre[bz], free_B, sys_.S, sys_.s_diag,
-            sys_.s_t,
-            self.law.slip, self.law_params, self.law_state, self._state0, rod_target, v_B,
-            p, speed, mu, self.max_sweeps, self.interface_tol * self.tol_length / th)
+            th, h, u_pre[3 * self.bottom_nodes + 2], free_b, sys_.S, sys_.s_t,
+            self.law.slip, self.law_params, self.law_state, self._state0, v_b, p_b, speed,
+            mu, self.max_sweeps, self.interface_tol * self.tol_length / th)
         self.sweeps_last = sweeps
         if not converged:
             self.law_state[:] = self._state0
             return (math.inf, math.inf), None
-        if rod_on:  # exact (the sweeps leave it so but for round-off)
-            v_B[3 * nb:] = rod_target
-        p_true = sys_.S @ (v_B - free_B)
-        impulse = np.zeros_like(u)
-        impulse[B] = p_true
-        dv = dv_free + sys_.solve(impulse)
+        dv = sys_.back(z, v_b - v[B])
         moving = np.ones(u.size, bool)
-        if rod_on:
-            moving[self.rod_dofs] = False  # prescribed: no error in its position
+        moving[sys_.held] = False  # prescribed: no error in their positions
         # the theta-method's local error in u: (theta - 1/2) h^2 a + h^3 j / 12 (a, j: the
-        # acceleration and its rate), both from the velocity changes of this and the last step
+        # acceleration and its rate), from the velocity changes of this and the last step
         h_prev = self._last[0]
         jerk = dv - (h / h_prev) * self._dv_prev if h_prev > 0.0 else dv
         err_u = float(np.max((THETA - 0.5) * h * np.abs(dv[moving])
                              + h / 12.0 * np.abs(jerk[moving]), initial=0.0)) / self.tol_length
-        # the friction coefficient of a node changes by at most mu_tol per step
-        err_s = float(np.max(np.abs(mu - self._mu), initial=0.0)) / self.mu_tol
-        self.last_errors = (err_u, err_s)
-        if not (err_u <= 1.0 and err_s <= 1.0) and not sys_.h == self.dt:
+        err_mu = float(np.max(np.abs(mu - self._mu), initial=0.0)) / self.mu_tol
+        if not (err_u <= 1.0 and err_mu <= 1.0) and sys_.h != self.dt:
             self.law_state[:] = self._state0
-            return (err_u, err_s), None
-        return (err_u, err_s), (dv, p_true, v_B, speed, mu)
+            return (err_u, err_mu), None
+        return (err_u, err_mu), (dv, rhs, dv_held, p_b, speed, mu)
 
-    def _accept(self, sys_: StepSystem, dv, p_true, v_B, speed, mu, rod_on: bool) -> None:
-        """Take the step: ``v += dv``, ``u += h v``, the interface forces and the works."""
+    def _accept(self, sys_: StepSystem, dv, rhs, dv_held, p_b, speed, mu,
+                rod_on: bool) -> None:
+        """Take the step: ``v += dv``, ``u += h ((1 - theta) v^n + theta v^{n+1})``, the
+        interface forces and the works."""
         h, en, nb = sys_.h, self.energy, self.bottom_nodes.size
-        B = self.b_dofs
-        v_old = self.v.copy()
-        self.v += dv
-        self.v[B] = v_B  # the constraint values exactly (dv gives them to round-off)
-        dv = self.v - v_old
-        v_bar = v_old + THETA * dv  # (1 - theta) v^n + theta v^{n+1}
+        v_bar = self.v + THETA * dv  # (1 - theta) v^n + theta v^{n+1}
         du = h * v_bar
+        self.v += dv
         self.u += du
-        pb = p_true[:3 * nb].reshape(nb, 3)
+        pb = p_b.reshape(nb, 3)
         self.normal[:] = pb[:, 2] / h
         self.traction[:] = pb[:, :2] / h
-        # the rod's reaction at the step's end from the state (the impulse over the step
-        # is the force at about t + theta h: F_T would lag by (1 - theta) h v_rod dF/dU)
-        rod = self.rod_dofs
-        self.rod_force[:] = (self.matrices.mass[rod] * dv[rod] / h + self._C_rod @ self.v
-                             + self._K_rod @ self.u - self.f_ext[rod]) if rod_on else 0.0
         self.speed[:] = speed
         self._mu[:] = mu
-        self._force_B[:] = p_true / h
-        vB = v_bar[B]
-        en[W_ROD] += float(vB[3 * nb:] @ p_true[3 * nb:]) if rod_on else 0.0
-        en[W_CONTACT] += float(vB[2:3 * nb:3] @ pb[:, 2])
-        en[W_FRICTION] += float(vB[0:3 * nb:3] @ pb[:, 0] + vB[1:3 * nb:3] @ pb[:, 1])
+        rod = self.rod_dofs
+        if rod_on:
+            # the rod's impulse closes its rows of the unmodified step equation
+            n_fixed = self.fixed_dofs.size
+            p_rod = sys_.A_held[:, n_fixed:].T @ dv - rhs[rod]
+            en[W_ROD] += float(v_bar[rod] @ p_rod)
+            # its reaction at the step's end from the state (the impulse over the step is
+            # the force at about t + theta h: F_T would lag by (1 - theta) h dF_T/dt)
+            self.rod_force[:] = (self.matrices.mass[rod] * dv[rod] / h + self._C_rod @ self.v
+                                 + self._K_rod @ self.u - self.f_ext[rod])
+        else:
+            self.rod_force[:] = 0.0
+        vb = v_bar[self.b_dofs].reshape(nb, 3)
+        en[W_CONTACT] += float(vb[:, 2] @ pb[:, 2])
+        en[W_FRICTION] += float(vb[:, 0] @ pb[:, 0] + vb[:, 1] @ pb[:, 1])
         en[W_PRESSURE] += h * float(v_bar @ self.f_ext)
         en[D_VISCOUS] += h * float(v_bar @ (self.matrices.C @ v_bar))
-        ku_step = self.matrices.K @ du
         en[D_NUMERICAL] += (THETA - 0.5) * float(dv @ (self.matrices.mass * dv)
-                                                 + du @ ku_step)
+                                                 + du @ (self.matrices.K @ du))
         self._dv_prev[:] = dv
         self._last[0] = h
 
@@ -619,5 +622,5 @@ class AdaptiveLoop(ContactLoop):
         return float(self._last[0])
 
     def discrete_energy(self) -> float:
-        """``1/2 v M v + 1/2 u K u``: backward Euler's budget closes on the exact energy."""
+        """``1/2 v M v + 1/2 u K u``: the theta-method's budget closes on the exact energy."""
         return self.kinetic_energy() + self.elastic_energy()
