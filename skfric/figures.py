@@ -253,6 +253,38 @@ def plot_ratio(result: Result, path, title: str | None = None) -> Path:
     return fig2a(result, path.with_suffix(""), formats=(fmt,), title=title)[0]
 
 
+def plot_steps(result: Result, path, title: str | None = None) -> Path:
+    """The step against ``U`` (log scale), with the explicit stable step for scale and the
+    peaks' ``U`` marked: how the adaptive integrator's step follows the stick-slip cycle.
+
+    Parameters
+    ----------
+    result : Result
+    path : path
+        Output file; its suffix picks the format (``.png``, ``.pdf``).
+    """
+    path = Path(path)
+    s = result.series
+    H = result.summary["params"]["geometry"]["H"]
+    fig, ax = plt.subplots(figsize=(6, 3.0), constrained_layout=True)
+    ax.step(s["U"][1:] / H, s["dt"][1:], where="post", lw=0.8, color="k", label="step")
+    ax.axhline(result.summary["dt_stable"], color="tab:blue", ls="--", lw=0.8,
+               label="explicit stable step")
+    for k, u in enumerate(result.summary["U_at_mu_m"]):
+        ax.axvline(u / H, color="tab:red", lw=0.6, ls=":",
+                   label=r"peaks of $F_\mathrm{T}/F_\mathrm{N}$" if k == 0 else None)
+    ax.set_yscale("log")
+    ax.set_xlabel(r"$U/H$")
+    ax.set_ylabel(r"time step $\Delta t$")
+    ax.set_xlim(0, s["U"][-1] / H if len(s["U"]) else 1)
+    if title:
+        ax.set_title(title, fontsize=9)
+    ax.legend(fontsize=7)
+    fig.savefig(path, dpi=150)
+    plt.close(fig)
+    return path
+
+
 def _mu_vs_p(points, fixed, vary, theory, alpha, path, formats, quantity, ylabel, title):
     groups = _series_by(points, fixed, 1.0, vary)
     if not groups:

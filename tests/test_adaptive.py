@@ -205,3 +205,5 @@ def test_cli_runs_the_adaptive_integrator(tmp_path):
     assert summary["steps"] < 2000  # the explicit loop takes 100,000 steps here
     row = np.load(out / "timeseries.npz")["dt"]
     assert row[-1] > 10 * summary["dt"]
+    assert (out / "step_vs_U.png").stat().st_size > 1000
+    assert "factorisations" in proc.stdout

@@ -110,14 +110,20 @@ def _announce(sim, out: Path) -> None:
           f"U up to {params.u_end:g} -> {out}", flush=True)
 
 
-def _report(result, out: Path, wall: float) -> None:
+def _report(result, out: Path, wall: float, adaptive: bool) -> None:
     s = result.summary
     mu_m = ", ".join(f"{m:.4f}" for m in s["mu_m"]) or "none (no slip event yet)"
     print(f"mu_M per cycle: {mu_m}")
     print(f"max F_T/F_N = {s['max_ratio']:.4f}; {s['steps']} steps, "
           f"{s['step_us']:.1f} us/step ({s['ns_per_dof_step']:.1f} ns per DOF-step), "
           f"wall {wall:.1f} s")
-    print(f"wrote {out}/summary.json, timeseries.npz, interface.npz, ratio_vs_U.png")
+    figures = "ratio_vs_U.png"
+    if adaptive:
+        st = s["integrator_stats"]
+        print(f"adaptive steps: {st['rejected']} rejected ({st['rejected_interface']} by the "
+              f"interface solve), {st['setups']} factorisations in {st['setup_s']:.1f} s")
+        figures += ", step_vs_U.png"
+    print(f"wrote {out}/summary.json, timeseries.npz, interface.npz, {figures}")
 
 
 def main(args) -> int:
@@ -130,7 +136,7 @@ def main(args) -> int:
         For invalid parameters, a result folder that holds an earlier run, or a resume
         that changes its checkpoint's parameters.
     """
-    from ..figures import plot_ratio
+    from ..figures import plot_ratio, plot_steps
     from ..simulation import SimulationError
     t0 = time.perf_counter()
     sim, out = _set_up(args)
@@ -151,5 +157,8 @@ def main(args) -> int:
         plot_ratio(err.result, out / "ratio_vs_U.png")
         return 1
     plot_ratio(result, out / "ratio_vs_U.png", title=_title(sim.params))
-    _report(result, out, time.perf_counter() - t0)
+    adaptive = sim.params.numerics.integrator == "adaptive"
+    if adaptive:
+        plot_steps(result, out / "step_vs_U.png", title=_title(sim.params))
+    _report(result, out, time.perf_counter() - t0, adaptive)
     return 0

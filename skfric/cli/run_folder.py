@@ -12,7 +12,8 @@ from .errors import UsageError
 from .settings import library_default
 
 #: Files of a result folder that ``skfric run`` writes (``--force`` removes them first).
-RESULT_FILES = ("summary.json", "timeseries.npz", "interface.npz", "ratio_vs_U.png")
+RESULT_FILES = ("summary.json", "timeseries.npz", "interface.npz", "ratio_vs_U.png",
+                "step_vs_U.png")
 RESULT_FOLDERS = ("checkpoints", "vtk")
 
 #: Longest law tag in a folder name; a longer spec is shortened to its name and a hash.

@@ -72,6 +72,9 @@ LADDER_RATIO = 2.0
 #: fraction of its tolerance (it grows as ``h^2``: twice the step gives four times it) and
 #: the friction coefficients' change below twice it (it grows as ``h``), two steps in a row.
 GROW_BELOW = 0.2
+#: The interface solve's velocities are converged to this fraction of ``v_rod`` (and to
+#: ``interface_tol`` of the displacement tolerance over the step).
+SPEED_TOL = 1e-4
 #: Rod displacement per step at most this fraction of ``dx``: the interface is resolved in
 #: space as the rod moves, whatever the error estimate says.
 ROD_STEP_OVER_DX = 0.01
@@ -555,11 +558,14 @@ class AdaptiveLoop(ContactLoop):
         p_b = np.empty(B.size)
         speed = np.empty(nb)
         mu = np.empty(nb)
-        # converged: the velocities' error moves the nodes by interface_tol of tol_length
+        # converged: the velocities' error moves no node by interface_tol of tol_length, and
+        # is below SPEED_TOL v_rod (the laws' rate dependence: the paper's regularised static
+        # friction reaches mu_S at 0.025 v_rod)
+        tol_v = min(self.interface_tol * self.tol_length / th, SPEED_TOL * self.v_rod)
         sweeps, converged = interface_gs(
             th, h, u_pre[3 * self.bottom_nodes + 2], free_b, sys_.S, sys_.s_t,
             self.law.slip, self.law_params, self.law_state, self._state0, v_b, p_b, speed,
-            mu, self.max_sweeps, self.interface_tol * self.tol_length / th)
+            mu, self.max_sweeps, tol_v)
         self.sweeps_last = sweeps
         if not converged:
             self.law_state[:] = self._state0
