@@ -284,8 +284,9 @@ class Numerics:
         Step of the implicit integrator as a multiple of the explicit stable step, in
         ``(1, MAX_DT_FACTOR]``; required with ``integrator="implicit"``, and only there.
     tol : float
-        Error tolerance of the adaptive integrator per step, as a fraction of the
-        displacement scale ``P_ext H / E``, in ``(0, 1)``.
+        Error tolerance of the adaptive integrator per step, in ``(0, 1)``: the local error
+        of the displacement as a fraction of the displacement scale ``P_ext H / E``, and
+        ``10 tol`` for the change of a node's friction coefficient.
     dt_max : float or None
         Largest step of the adaptive integrator (time units); None: the step that moves
         the rod ``dx / 100``.

@@ -72,6 +72,9 @@ LADDER_RATIO = 2.0
 #: fraction of its tolerance (it grows as ``h^2``: twice the step gives four times it) and
 #: the friction coefficients' change below twice it (it grows as ``h``), two steps in a row.
 GROW_BELOW = 0.2
+#: The friction coefficients' largest change per step over ``Numerics.tol`` (0.01 at the
+#: default tolerance 1e-3).
+MU_TOL_OVER_TOL = 10.0
 #: The interface solve's velocities are converged to this fraction of ``v_rod`` (and to
 #: ``interface_tol`` of the displacement tolerance over the step).
 SPEED_TOL = 1e-4

@@ -9,7 +9,7 @@ from ..mesh import BlockMesh
 from ..params import OPERATORS_OF, SimulationParams
 from .csr import CsrOperator
 from .explicit import ContactLoop
-from .adaptive import AdaptiveLoop
+from .adaptive import MU_TOL_OVER_TOL, AdaptiveLoop
 from .implicit import ImplicitViscosityLoop
 from .stencil import StencilOperator, build_stencil
 
@@ -32,8 +32,9 @@ def make_loop(params: SimulationParams, block: BlockMesh, matrices: Matrices,
     -------
     ContactLoop
         An :class:`ImplicitViscosityLoop` for ``integrator="implicit"``, an
-        :class:`~skfric.stepping.adaptive.AdaptiveLoop` for ``"adaptive"`` (its tolerance
-        ``tol`` times the displacement scale ``P_ext H / E``).
+        :class:`~skfric.stepping.adaptive.AdaptiveLoop` for ``"adaptive"`` (its tolerances:
+        ``tol`` times the displacement scale ``P_ext H / E`` and ``MU_TOL_OVER_TOL tol`` for
+        the friction coefficients).
 
     ``params.numerics`` has checked that its integrator runs with its operator; an
     operator of None is the integrator's own (:data:`skfric.params.OPERATORS_OF`).
@@ -47,6 +48,6 @@ def make_loop(params: SimulationParams, block: BlockMesh, matrices: Matrices,
     if num.integrator == "adaptive":
         scale = params.loading.p_ext * params.geometry.H / params.material.E
         return AdaptiveLoop(*args, block=block, tol_length=num.tol * scale,
-                            dt_max=num.dt_max)
+                            mu_tol=MU_TOL_OVER_TOL * num.tol, dt_max=num.dt_max)
     return ContactLoop(*args, operator=StencilOperator(build_stencil(block, params.material))
                        if operator == "stencil" else CsrOperator(matrices))
