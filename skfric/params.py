@@ -37,7 +37,7 @@ ADAPTIVE_TOL = 1e-3
 
 #: Numerics fields added after sweep keys and checkpoints were first written: a key leaves
 #: each out while it has its default (so earlier sweep folders still match their cases).
-ADDED_NUMERICS = {"tol": ADAPTIVE_TOL, "dt_max": None}
+ADDED_NUMERICS = {"tol": ADAPTIVE_TOL, "dt_max": None, "half": False}
 
 #: Relaxation protocols (see :class:`Numerics`).
 RELAXATIONS = ("speed", "static", "ramp")
@@ -268,7 +268,7 @@ class Numerics:
         default) takes the integrator's own: ``"stencil"`` for the explicit one, ``"csr"``
         (its only one, :data:`OPERATORS_OF`) for the implicit one; a run records the
         operator that ran.
-    integrator : {"explicit", "implicit"}
+    integrator : {"explicit", "implicit", "adaptive"}
         ``"explicit"`` (the default): central differences at ``dt <= dt_stable``, which the
         viscosity sets (``~0.056 dx^2``). ``"implicit"``: the damping taken implicitly
         (backward Euler) and the rod, contact and friction impulses solved on the exactly
@@ -289,6 +289,15 @@ class Numerics:
     dt_max : float or None
         Largest step of the adaptive integrator (time units); None: the step that moves
         the rod ``dx / 100``.
+    half : bool
+        Solve the half block ``x <= W/2`` and mirror it: the load, the rod and the block are
+        symmetric about the plane ``x = W/2``, which holds ``u_x = 0``. Every result is the
+        whole block's (``F_T``, ``F_N``, areas, energies and works, interface fields on all
+        the bottom nodes). The whole block it reports is the mirror image of its half, so
+        its mesh is symmetric about the plane, which the six-tetrahedra split of the
+        whole mesh is not: the two differ by a discretisation error (docs: "The model").
+        Runs with ``integrator="adaptive"`` only; ``W / (2 dx)`` must be whole and the rod
+        centred (``rod_x`` None or ``W/2``). About half the DOFs, and a narrower band.
     """
 
     dt: float | None = None
@@ -304,6 +313,7 @@ class Numerics:
     dt_factor: float | None = None
     tol: float = ADAPTIVE_TOL
     dt_max: float | None = None
+    half: bool = False
 
     def __post_init__(self):
         if self.dt is not None:
@@ -351,6 +361,28 @@ class Numerics:
                 raise ValueError("relax = 'ramp' runs with the explicit and implicit "
                                  "integrators; with integrator='adaptive' use 'static' or "
                                  "'speed'")
+        if not isinstance(self.half, (bool, np.bool_)):
+            raise ValueError(f"half = {self.half!r} must be True or False")
+        _store(self, half=bool(self.half))
+        if self.half and self.integrator != "adaptive":
+            raise ValueError(f"half = True runs with integrator='adaptive' only (it holds the "
+                             f"symmetry plane's u_x = 0 exactly); integrator = "
+                             f"{self.integrator!r}")
+
+
+def check_half(geometry: Geometry, loading: Loading) -> None:
+    """``ValueError`` unless the block and its load are symmetric about ``x = W/2`` on the
+    mesh: ``W / (2 dx)`` whole (the plane is a layer of nodes) and the rod centred."""
+    g = geometry
+    n = g.W / (2 * g.dx)
+    if abs(n - round(n)) > _WHOLE_TOL * max(1.0, n):
+        raise ValueError(f"half = True needs W / (2 dx) to be a whole number (the symmetry "
+                         f"plane x = W/2 a layer of nodes): W = {g.W:g}, dx = {g.dx:g} give "
+                         f"{n:g}")
+    _, xc, _ = loading.rod(g)
+    if abs(xc - 0.5 * g.W) > 1e-9 * g.dx:
+        raise ValueError(f"half = True needs the rod centred at x = W/2 = {0.5 * g.W:g}; "
+                         f"rod_x = {xc:g}")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -396,6 +428,8 @@ class SimulationParams:
         _store(self, u_end=_positive("u_end", self.u_end),
                snapshot_u=tuple(_nonnegative("snapshot_u", u) for u in self.snapshot_u))
         self.loading.rod(self.geometry)  # validates the rod against the block
+        if self.numerics.half:
+            check_half(self.geometry, self.loading)
 
     @property
     def record_du(self) -> float:

@@ -111,9 +111,9 @@ def default_params() -> SimulationParams:
 #: ``snapshot_du`` of ``U`` up to ``u_end``).
 SETTINGS = ("preset", "L", "W", "H", "dx", "p_ext", "v_rod", "law", "u_end",
             "stop_after_events", "snapshot_u", "snapshot_du", "dt", "record_du", "integrator",
-            "dt_factor", "tol", "dt_max", "relax", "relax_ramp_t", "relax_hold_t")
+            "dt_factor", "tol", "dt_max", "relax", "relax_ramp_t", "relax_hold_t", "half")
 NUMERICS_SETTINGS = ("dt", "record_du", "integrator", "dt_factor", "tol", "dt_max", "relax",
-                     "relax_ramp_t", "relax_hold_t")
+                     "relax_ramp_t", "relax_hold_t", "half")
 
 
 def snapshots_every(du: float, u_end: float) -> tuple[float, ...]:

@@ -1,6 +1,8 @@
 """Recording a run: time series, interface snapshots and the stick-slip peaks.
 
 The recorder reads a :class:`skfric.stepping.ContactLoop` between kernel calls; it never steps.
+Everything it records is the whole block's: for a half block (``Numerics(half=True)``) the
+totals are doubled and the interface fields mirrored by :class:`skfric.symmetry.WholeBlock`.
 """
 
 from __future__ import annotations
@@ -33,36 +35,46 @@ class Recorder:
         The nominal normal load ``F_N = P_ext A_0``.
     slip_threshold : float
         A node slips when its speed exceeds this (the paper's ``v_e``).
+    whole : skfric.symmetry.WholeBlock or None
+        The whole block of a half block's model (totals doubled, interface fields
+        mirrored); None: the model is the whole block.
     """
 
-    def __init__(self, bottom_area: np.ndarray, f_n: float, slip_threshold: float):
+    def __init__(self, bottom_area: np.ndarray, f_n: float, slip_threshold: float,
+                 whole=None):
         self.area = np.asarray(bottom_area, dtype=float)
+        self.whole = whole
+        self._factor = 1.0 if whole is None else float(whole.factor)
         self.f_n = float(f_n)
         self.slip_threshold = float(slip_threshold)
         self.rows: list[tuple] = []
         self.snapshots: list[dict] = []
 
     def interface(self, loop) -> dict:
-        """Interface fields at the current step (see :data:`skfric.interface.SNAPSHOT_FIELDS`)."""
-        return snapshot_fields(interface_fields(loop, self.area, loop.bottom_nodes,
-                                                self.slip_threshold))
+        """Interface fields of the whole block at the current step (see
+        :data:`skfric.interface.SNAPSHOT_FIELDS`)."""
+        fields = interface_fields(loop, self.area, loop.bottom_nodes, self.slip_threshold)
+        if self.whole is not None:
+            fields = self.whole.fields(fields)
+        return snapshot_fields(fields)
 
     def record(self, loop) -> tuple:
-        """Append one row of the time series; return it."""
+        """Append one row of the time series (the whole block's totals); return it."""
         in_contact = loop.normal > 0
         slipping = in_contact & (loop.speed > self.slip_threshold)
         e = loop.energy
-        f_t = loop.friction_force
+        k = self._factor  # whole-block total per model total
+        f_t = k * loop.friction_force
         with np.errstate(over="ignore", invalid="ignore"):  # a blown-up state is kept too
             row = (
                 loop.t, loop.rod_displacement, f_t, self.f_n, f_t / self.f_n,
-                float(loop.normal.sum()), float(self.area[slipping].sum()),
-                float(self.area[in_contact].sum()),
+                k * float(loop.normal.sum()), k * float(self.area[slipping].sum()),
+                k * float(self.area[in_contact].sum()),
                 float(loop.speed[in_contact].max()) if in_contact.any() else 0.0,
-                loop.kinetic_energy(), loop.elastic_energy(), loop.discrete_energy(),
-                e[kernels.W_ROD], e[kernels.W_PRESSURE], e[kernels.D_VISCOUS],
-                -e[kernels.W_FRICTION], -e[kernels.W_CONTACT], e[kernels.D_NUMERICAL],
-                loop.step_size,
+                k * loop.kinetic_energy(), k * loop.elastic_energy(),
+                k * loop.discrete_energy(), k * e[kernels.W_ROD], k * e[kernels.W_PRESSURE],
+                k * e[kernels.D_VISCOUS], -k * e[kernels.W_FRICTION],
+                -k * e[kernels.W_CONTACT], k * e[kernels.D_NUMERICAL], loop.step_size,
             )
         self.rows.append(row)
         return row
@@ -80,7 +92,8 @@ class Recorder:
         return {name: data[:, k] for k, name in enumerate(SERIES)}
 
     def snapshot_arrays(self) -> dict[str, np.ndarray]:
-        """Snapshots stacked: each field ``(n_snapshots, n_bottom)``, plus ``U`` and ``t``."""
+        """Snapshots stacked: each field ``(n_snapshots, n_bottom)`` (the whole block's bottom
+        nodes), plus ``U`` and ``t``."""
         if not self.snapshots:
             return {}
         return {k: np.array([s[k] for s in self.snapshots]) for k in self.snapshots[0]}

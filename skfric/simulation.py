@@ -18,8 +18,9 @@ from .progress import Progress
 from . import checkpoint, events
 from .record import COLUMN, DropTracker, Recorder, peaks_before_drops
 from .results import Result, versions
-from .stepping import make_loop, stable_dt
+from .stepping import make_loop
 from .stepping.static import static_equilibrium
+from .symmetry import WholeBlock, whole_stable_dt
 from .threads import ThreadTuner
 
 #: Slip threshold of the recorder for a law without a regularisation speed ``v_e``, as a
@@ -55,17 +56,19 @@ class Simulation:
             params = params.replace(numerics__operator=OPERATORS_OF[num.integrator][0])
         self.params = params
         t0 = time.perf_counter()
-        self.block = build_mesh(params.geometry, params.loading)
+        self.block = build_mesh(params.geometry, params.loading, half=num.half)
         self.matrices = assemble(self.block, params.material)
         self.assembly_s = time.perf_counter() - t0
-        self.dt_stable = stable_dt(self.matrices)
+        self.dt_stable = whole_stable_dt(self.matrices, self.block)  # the whole block's
         self.dt = self._time_step()
         load = params.loading
         self.f_ext = pressure_load(self.block, load.p_ext)
         self.loop = make_loop(params, self.block, self.matrices, self.f_ext, self.dt)
         self.f_n = load.p_ext * params.geometry.area
+        self.whole = WholeBlock.of(self.block)  # what a half block's results are mirrored to
         self.recorder = Recorder(self.block.bottom_area, self.f_n,
-                                 slip_threshold=slip_threshold(params.law, load.v_rod))
+                                 slip_threshold=slip_threshold(params.law, load.v_rod),
+                                 whole=self.whole)
         self._stage = None  # bookkeeping of the loading stage, once it has started
         self.resumed_from = None
 
@@ -200,7 +203,8 @@ class Simulation:
         self.recorder.record(loop)
         self._stage = {"relax_time": relax_t,
                        "relax_wall_s": time.perf_counter() - self._wall_start,
-                       "energy0": loop.kinetic_energy() + loop.elastic_energy(),
+                       "energy0": self.whole.total(loop.kinetic_energy()
+                                                   + loop.elastic_energy()),
                        "loop_wall_s": 0.0, "wall_s": 0.0}
 
     def _relax_dynamic(self, tuner: ThreadTuner, progress: bool) -> float:
@@ -286,7 +290,7 @@ class Simulation:
             "dt": self.dt,
             "dt_stable": self.dt_stable,
             "n_dofs": ndof,
-            "n_bottom": int(self.block.bottom_nodes.size),
+            "n_bottom": self.whole.n_bottom,
             "relax_time": self._stage["relax_time"],
             "relax_wall_s": self._stage["relax_wall_s"],
             "assembly_wall_s": self.assembly_s,
@@ -298,8 +302,8 @@ class Simulation:
             "params": self.params.to_dict(),
             "versions": versions(),
         }
-        interface = {"x": self.block.bottom_xy[:, 0], "y": self.block.bottom_xy[:, 1],
-                     "area": self.block.bottom_area, **self.recorder.snapshot_arrays()}
+        interface = {"x": self.whole.xy[:, 0], "y": self.whole.xy[:, 1],
+                     "area": self.whole.area, **self.recorder.snapshot_arrays()}
         result = Result(summary=summary, series=series, interface=interface)
         summary.update(events.summary_entries(result, drop=drop))
         return result

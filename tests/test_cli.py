@@ -308,7 +308,9 @@ def test_run_and_sweep_share_one_flag_per_setting():
     for name, action in swept.items():
         assert action.option_strings == run[name].option_strings == ["--" + name.replace(
             "_", "-")]
-        assert action.help == run[name].help and action.metavar == run[name].metavar
+        assert action.help == run[name].help
+        # a yes/no setting is a bare flag in run (no value, so no metavar)
+        assert action.metavar == run[name].metavar or run[name].nargs == 0
         assert action.default is None and run[name].default is None  # the preset decides
         assert action.nargs == "+"
     from skfric.cli.sweep import NAME_ORDER

@@ -117,7 +117,7 @@ def test_every_part_takes_numpy_scalars(make):
     """Material, Loading and Numerics refused numpy numbers like the geometry did."""
     part = make()
     for value in vars(part).values():
-        assert value is None or type(value) in (float, str)
+        assert value is None or type(value) in (float, str, bool)
 
 
 def test_laws_take_numpy_scalars_and_describe_to_json():

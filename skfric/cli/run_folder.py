@@ -52,6 +52,8 @@ def default_out(params, given: dict) -> Path:
         folder += f"_implicit{num.dt_factor:g}"
     if num.integrator == "adaptive":
         folder += "_adaptive"
+    if num.half:
+        folder += "_half"
     if num.tol != default.numerics.tol:
         folder += f"_tol{num.tol:g}"
     if num.dt_max is not None:

@@ -3,7 +3,9 @@
 Every setting of :data:`skfric.presets.SETTINGS` has one entry here: its flag, the type of
 a value, metavar, argument group and help text. ``skfric run`` adds each as a flag of one
 value, ``skfric sweep`` the same ones as list flags (every combination is a case), so the
-two subcommands cannot describe a setting differently. The default shown in the help is
+two subcommands cannot describe a setting differently. A yes/no setting (``half``) is a
+flag without a value in ``skfric run`` and a list of ``true``/``false`` (or ``1``/``0``,
+``yes``/``no``) in ``skfric sweep``. The default shown in the help is
 read from :func:`skfric.presets.preset`'s signature or :class:`skfric.params.Numerics`,
 never written here a second time.
 """
@@ -32,7 +34,7 @@ class SettingFlag:
     group : str
         One of :data:`GROUPS`.
     kind : callable
-        Converts one value (``float``, ``int``, ``str``).
+        Converts one value (``float``, ``int``, ``str``, :func:`boolean`).
     metavar : str
         Name of a value in the usage line.
     help : str
@@ -47,6 +49,9 @@ class SettingFlag:
         One run takes a list of values (``snapshot_u``).
     swept : bool
         ``skfric sweep`` offers the setting (:data:`skfric.sweep.SETTINGS`).
+    switch : bool
+        A yes/no setting: ``skfric run`` takes the bare flag for yes (``kind`` is
+        :func:`boolean` for the sweep's lists).
     """
 
     setting: str
@@ -59,11 +64,27 @@ class SettingFlag:
     choices: tuple | None = None
     several: bool = False
     swept: bool = True
+    switch: bool = False
 
     @property
     def flag(self) -> str:
         """The option string, e.g. ``--p-ext``."""
         return "--" + self.setting.replace("_", "-")
+
+
+def boolean(text: str) -> bool:
+    """A yes/no value: ``true``/``1``/``yes`` or ``false``/``0``/``no`` (any case).
+
+    Raises
+    ------
+    ValueError
+        For any other text.
+    """
+    value = {"true": True, "1": True, "yes": True,
+             "false": False, "0": False, "no": False}.get(text.strip().lower())
+    if value is None:
+        raise ValueError(f"{text!r} is not true or false (nor 1 or 0, yes or no)")
+    return value
 
 
 def library_default(setting: str):
@@ -158,6 +179,10 @@ def table() -> tuple[SettingFlag, ...]:
                     "ramp"),
         SettingFlag("relax_hold_t", stepping, float, "T", "hold time at full pressure of "
                     "--relax ramp"),
+        SettingFlag("half", stepping, boolean, "BOOL", "solve the half x <= W/2 of the "
+                    "block (symmetric about x = W/2 with the rod centred) and report the "
+                    "whole block's results; with --integrator adaptive only; W/(2 dx) whole",
+                    more="; in skfric sweep a list of true/false", switch=True),
     )
 
 
@@ -168,7 +193,10 @@ def add_run_flags(parser) -> dict:
     for entry in table():
         options = dict(dest=entry.setting, default=None, metavar=entry.metavar,
                        help=help_text(entry))
-        if entry.several:
+        if entry.switch:
+            del options["metavar"]
+            groups[entry.group].add_argument(entry.flag, action="store_true", **options)
+        elif entry.several:
             groups[entry.group].add_argument(entry.flag, action=ListArg, kind=entry.kind,
                                              **options)
         else:

@@ -12,7 +12,7 @@ from . import settings
 #: same command would no longer find the case folders of the earlier sweep.
 NAME_ORDER = ("preset", "L", "W", "H", "p_ext", "v_rod", "u_end", "stop_after_events", "law",
               "dx", "dt", "integrator", "dt_factor", "record_du", "snapshot_du", "relax",
-              "relax_ramp_t", "relax_hold_t", "tol", "dt_max")
+              "relax_ramp_t", "relax_hold_t", "tol", "dt_max", "half")
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:

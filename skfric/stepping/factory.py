@@ -13,6 +13,7 @@ from .adaptive import AdaptiveLoop
 from .implicit import ImplicitViscosityLoop
 from .stencil import StencilOperator, build_stencil
 
+
 def make_loop(params: SimulationParams, block: BlockMesh, matrices: Matrices,
               f_ext: np.ndarray, dt: float) -> ContactLoop:
     """The contact loop of ``params.numerics`` (its integrator and operator) on ``block``.
@@ -33,12 +34,16 @@ def make_loop(params: SimulationParams, block: BlockMesh, matrices: Matrices,
     ContactLoop
         An :class:`ImplicitViscosityLoop` for ``integrator="implicit"``, an
         :class:`~skfric.stepping.adaptive.AdaptiveLoop` for ``"adaptive"`` (its tolerance
-        ``tol`` times the displacement scale ``P_ext H / E``).
+        ``tol`` times the displacement scale ``P_ext H / E``; on a half block it holds
+        the symmetry plane's ``u_x`` at zero, :attr:`skfric.mesh.BlockMesh.plane_dofs`).
 
     ``params.numerics`` has checked that its integrator runs with its operator; an
     operator of None is the integrator's own (:data:`skfric.params.OPERATORS_OF`).
     """
     num = params.numerics
+    if block.half != num.half:
+        raise ValueError(f"half = {num.half} but the mesh is "
+                         f"{'a half' if block.half else 'a whole'} block")
     operator = num.operator or OPERATORS_OF[num.integrator][0]
     args = (matrices, f_ext, block.bottom_nodes, block.dofs(block.rod_nodes, 1), params.law,
             dt, params.loading.v_rod)
@@ -47,6 +52,7 @@ def make_loop(params: SimulationParams, block: BlockMesh, matrices: Matrices,
     if num.integrator == "adaptive":
         scale = params.loading.p_ext * params.geometry.H / params.material.E
         return AdaptiveLoop(*args, block=block, tol_length=num.tol * scale,
-                            dt_max=num.dt_max)
+                            dt_max=num.dt_max, fixed_dofs=block.plane_dofs if block.half
+                            else None)
     return ContactLoop(*args, operator=StencilOperator(build_stencil(block, params.material))
                        if operator == "stencil" else CsrOperator(matrices))

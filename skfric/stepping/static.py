@@ -10,8 +10,10 @@ motions (translation in x and y, rotation about z) cost no energy and are left u
 by it. They are fixed by three pins that load nothing (a statically determinate set: ``u_x``
 and ``u_y`` of one bottom node, ``u_x`` of a bottom node at another ``y``): the load and the
 bottom reactions have no in-plane resultant or moment about z, so the pins' reactions vanish
-to round-off. The rest of the DOFs are solved once by a banded Cholesky factorisation
-(:func:`lattice_order` keeps the band narrow).
+to round-off. A half block (:attr:`skfric.mesh.BlockMesh.half`) holds ``u_x = 0`` on its
+symmetry plane ``x = W/2``, which already fixes the translation in x and the rotation about
+z: one pin (``u_y`` of a bottom node) is left. The rest of the DOFs are solved once by a
+banded Cholesky factorisation (:func:`lattice_order` keeps the band narrow).
 
 The result does not depend on the damping, the time step or the integrator, so every loop
 starts its loading from the same state (:meth:`skfric.stepping.ContactLoop.start_from`).
@@ -38,9 +40,11 @@ class StaticEquilibrium(NamedTuple):
         Displacement (length units), node-major; ``u_z = 0`` at the bottom nodes.
     reactions : ndarray, shape (ndof,)
         ``K u - f_ext`` (force units): the substrate's z-forces at the bottom nodes, the
-        pins' forces (round-off) and round-off elsewhere.
-    pins : ndarray, shape (3,)
-        The DOFs that fix the in-plane rigid motions.
+        pins' forces (round-off), a half block's symmetry-plane x-forces and round-off
+        elsewhere.
+    pins : ndarray, shape (3,), or (1,) for a half block
+        The DOFs that fix the in-plane rigid motions (besides a half block's symmetry
+        plane, :attr:`skfric.mesh.BlockMesh.plane_dofs`, held at zero too).
     normal : ndarray, shape (n_bottom,)
         z-reaction of each bottom node (force units, ``>= 0``).
     """
@@ -52,15 +56,23 @@ class StaticEquilibrium(NamedTuple):
 
 
 def rigid_pins(block: BlockMesh) -> np.ndarray:
-    """Three DOFs that fix the block's in-plane rigid motions without loading it.
+    """The DOFs that fix the block's in-plane rigid motions without loading it.
 
     ``u_x`` and ``u_y`` of the first bottom node (the corner ``x = y = 0``) fix the
     translations; ``u_x`` of the bottom node farthest from it along ``y`` on the same
     ``x`` line fixes the rotation about z (its lever arm is ``L``, the largest there is on
-    that line, which keeps the pinned system well conditioned).
+    that line, which keeps the pinned system well conditioned). A half block's symmetry
+    plane (``u_x = 0`` on it) fixes the translation in x and the rotation already: its
+    pin is ``u_y`` of the first bottom node alone.
+
+    Returns
+    -------
+    ndarray, shape (3,), or (1,) for a half block
     """
     xy = block.bottom_xy
     first = 0
+    if block.half:
+        return np.array([3 * block.bottom_nodes[first] + 1], dtype=np.int64)
     same_x = np.flatnonzero(np.abs(xy[:, 0] - xy[first, 0]) < 1e-9 * block.geometry.dx)
     second = same_x[np.argmax(np.abs(xy[same_x, 1] - xy[first, 1]))]
     if second == first:
@@ -97,7 +109,9 @@ def static_equilibrium(matrices: Matrices, f_ext: np.ndarray, block: BlockMesh,
     f_ext : ndarray, shape (ndof,)
         External force (the top pressure), node-major.
     block : BlockMesh
-        The bottom nodes (in contact, ``u_z = 0``) and the pins (:func:`rigid_pins`).
+        The bottom nodes (in contact, ``u_z = 0``), the pins (:func:`rigid_pins`) and a
+        half block's symmetry plane (``u_x = 0`` on :attr:`~skfric.mesh.BlockMesh.plane_nodes`;
+        its reactions are the other half's forces on it).
     tol : float
         A bottom reaction below ``-tol`` times the largest one is tension: an error.
 
@@ -119,6 +133,7 @@ def static_equilibrium(matrices: Matrices, f_ext: np.ndarray, block: BlockMesh,
     fixed = np.zeros(ndof, bool)
     fixed[bottom_z] = True
     fixed[pins] = True
+    fixed[block.plane_dofs] = True
     free = np.flatnonzero(~fixed)
     u = np.zeros(ndof)
     # the fixed DOFs are all zero, so the right-hand side is the load alone
