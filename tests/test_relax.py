@@ -13,6 +13,7 @@ from skfric import Numerics, Simulation
 from skfric.cli import main
 from skfric.presets import from_settings, preset
 from skfric.stepping.static import static_equilibrium
+from skfric.record import COLUMN
 
 from test_cli import _TINY
 from test_implicit import _relaxed, _without_rigid_slides
@@ -71,12 +72,14 @@ def _static_run(**numerics):
 
 
 def test_every_integrator_starts_the_push_from_the_same_state():
-    """With ``relax="static"`` the stencil, CSR and implicit loops start from the same bits
-    (u, v, rod origin, law state, works) and their first records agree to round-off. Catches
-    a loop that starts from its own transient, keeps a stale law state or velocity, or
-    whose kernel layout of the state differs."""
+    """With ``relax="static"`` the stencil, CSR, implicit and adaptive loops start from the
+    same bits (u, v, rod origin, law state, works) and their first records agree to
+    round-off (but for the step column, each integrator's own). Catches a loop that starts
+    from its own transient, keeps a stale law state or velocity, or whose kernel layout of
+    the state differs."""
     runs = {"stencil": _static_run(), "csr": _static_run(operator="csr"),
-            "implicit": _static_run(integrator="implicit", dt_factor=20)}
+            "implicit": _static_run(integrator="implicit", dt_factor=20),
+            "adaptive": _static_run(integrator="adaptive")}
     sims = {name: _relax(p) for name, p in runs.items()}
     ref = sims["stencil"].loop
     for name, sim in sims.items():
@@ -84,9 +87,9 @@ def test_every_integrator_starts_the_push_from_the_same_state():
         for field in ("u", "v", "rod_u0", "normal", "traction", "energy", "law_state"):
             assert np.array_equal(getattr(loop, field), getattr(ref, field)), (name, field)
         assert loop.t == 0.0 and loop.steps == 0
-        first = np.array(sim.recorder.rows[0])
-        assert np.allclose(first, sims["stencil"].recorder.rows[0], rtol=1e-12,
-                           atol=1e-18), name
+        first = np.delete(sim.recorder.rows[0], COLUMN["dt"])
+        assert np.allclose(first, np.delete(sims["stencil"].recorder.rows[0], COLUMN["dt"]),
+                           rtol=1e-12, atol=1e-18), name
         assert sim._stage["relax_time"] == 0.0
 
 

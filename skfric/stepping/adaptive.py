@@ -117,7 +117,7 @@ def _set_velocity(S, i, dv, v, p):
 
 @numba.njit(cache=True)
 def interface_gs(h, dt_law, u_b, free_b, S, s_t, slip, law_params, law_state, state0, v, p,
-                 speed, mu_out, max_sweeps, tol_v):
+                 speed, mu_out, closed, max_sweeps, tol_v):
     """Gauss-Seidel on the bottom's velocities for the contact and friction.
 
     The impulses on the bottom DOFs are ``p = S (v - free_b)``, ``S`` the bottom's Schur
@@ -161,6 +161,9 @@ def interface_gs(h, dt_law, u_b, free_b, S, s_t, slip, law_params, law_state, st
         Out: the impulses ``S (v - free_b)`` (force x time).
     speed, mu_out : ndarray, shape (n_bottom,)
         Out: slip speed and friction coefficient of each node.
+    closed : ndarray of bool, shape (n_bottom,)
+        Out: whether each node's contact is closed (its normal impulse is then the
+        compressive one; an open node's is zero but for round-off).
     max_sweeps : int
     tol_v : float
         Converged when a sweep changes no velocity by more than ``tol_v``.
@@ -185,7 +188,8 @@ def interface_gs(h, dt_law, u_b, free_b, S, s_t, slip, law_params, law_state, st
         for b in range(n_bottom):
             iz = 3 * b + 2
             wz = v[iz] - p[iz] / S[iz, iz]
-            vz = -u_b[b] / h if u_b[b] + h * wz < 0.0 else wz
+            closed[b] = u_b[b] + h * wz < 0.0
+            vz = -u_b[b] / h if closed[b] else wz
             dv = vz - v[iz]
             if dv != 0.0:
                 _set_velocity(S, iz, dv, v, p)
@@ -561,6 +565,7 @@ class AdaptiveLoop(ContactLoop):
         p_b = np.empty(B.size)
         speed = np.empty(nb)
         mu = np.empty(nb)
+        closed = np.empty(nb, dtype=np.bool_)
         # converged: the velocities' error moves no node by interface_tol of tol_length, and
         # is below SPEED_TOL v_rod (the laws' rate dependence: the paper's regularised static
         # friction reaches mu_S at 0.025 v_rod)
@@ -568,7 +573,7 @@ class AdaptiveLoop(ContactLoop):
         sweeps, converged = interface_gs(
             th, h, u_pre[3 * self.bottom_nodes + 2], free_b, sys_.S, sys_.s_t,
             self.law.slip, self.law_params, self.law_state, self._state0, v_b, p_b, speed,
-            mu, self.max_sweeps, tol_v)
+            mu, closed, self.max_sweeps, tol_v)
         self.sweeps_last = sweeps
         if not converged:
             self.law_state[:] = self._state0
@@ -586,9 +591,9 @@ class AdaptiveLoop(ContactLoop):
         if not (err_u <= 1.0 and err_mu <= 1.0) and sys_.h != self.dt:
             self.law_state[:] = self._state0
             return (err_u, err_mu), None
-        return (err_u, err_mu), (dv, rhs, dv_held, p_b, speed, mu)
+        return (err_u, err_mu), (dv, rhs, dv_held, p_b, speed, mu, closed)
 
-    def _accept(self, sys_: StepSystem, dv, rhs, dv_held, p_b, speed, mu,
+    def _accept(self, sys_: StepSystem, dv, rhs, dv_held, p_b, speed, mu, closed,
                 rod_on: bool) -> None:
         """Take the step: ``v += dv``, ``u += h ((1 - theta) v^n + theta v^{n+1})``, the
         interface forces and the works."""
@@ -598,8 +603,9 @@ class AdaptiveLoop(ContactLoop):
         self.v += dv
         self.u += du
         pb = p_b.reshape(nb, 3)
-        self.normal[:] = pb[:, 2] / h
-        self.traction[:] = pb[:, :2] / h
+        # an open node carries no force (its impulses are round-off of the solve)
+        self.normal[:] = np.where(closed, pb[:, 2] / h, 0.0)
+        self.traction[:] = np.where(closed[:, None], pb[:, :2] / h, 0.0)
         self.speed[:] = speed
         self._mu[:] = mu
         rod = self.rod_dofs
