@@ -100,8 +100,12 @@ def test_a_damaged_newest_checkpoint_falls_back_to_the_previous_one(checkpointed
     data = bytearray(newest.read_bytes())
     if damage == "truncate":
         data = data[: len(data) // 2]
-    else:  # one flipped byte inside the displacement array
-        data[len(data) // 2] ^= 0xFF
+    else:  # one flipped byte inside the displacement array (found by its bytes)
+        with np.load(newest) as f:
+            u = f["loop_u"].tobytes()
+        start = bytes(data).find(u)
+        assert start > 0
+        data[start + len(u) // 2] ^= 0xFF
     newest.write_bytes(bytes(data))
 
     with pytest.raises(CheckpointError, match="truncated|checksum|unreadable"):

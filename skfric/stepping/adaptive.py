@@ -13,10 +13,11 @@ modes bound the step) and damps the stiffest modes by ``(1 - theta) / theta`` pe
 is exact for the steady creep of a block pushed at constant speed (``u`` linear in ``t``),
 so its error estimate vanishes while the interface sticks and the step grows by orders of
 magnitude there. Backward Euler (``theta = 1``) was tried first: its numerical damping
-wrongly stabilises growing modes with ``lambda h > 2`` and delayed the first bulk slip of a
-small block by 1.2 % in ``mu_M`` at every tolerance tried; at ``theta = 0.52`` only modes with
-``lambda h > 50`` are affected, and the same block came within 0.3 % of the explicit loop
-(``docs/performance.md``).
+wrongly stabilises growing modes with ``lambda h > 2``, and it put every bulk slip of a
+small block (1 x 1 x 1 at ``H/4``) 1.2-1.4 % too high in ``mu_M`` at the default tolerance
+(still 0.4 % with every step capped at 50 explicit steps); at ``theta = 0.52`` only modes
+with ``lambda h > 50`` are affected, and the same block's three bulk slips came within
+0.1 % of the explicit loop (``docs/performance.md``).
 
 Steps are rejected, and taken again smaller, when the local error estimate of the
 displacement exceeds ``tol_length``, when a node's friction coefficient changes by more than
