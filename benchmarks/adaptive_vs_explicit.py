@@ -5,6 +5,7 @@ Usage (dimensionless units H = rho = E = 1)::
     python benchmarks/adaptive_vs_explicit.py --case default --u-end 0.07 --out RESULTS.json
     python benchmarks/adaptive_vs_explicit.py --case L1_W1_P0.004 L1_W1_P0.012 --u-end 0.06
     python benchmarks/adaptive_vs_explicit.py --case default --tol 1e-3 5e-4 --skip-explicit
+    python benchmarks/adaptive_vs_explicit.py --case small --u-end 0.03 --tol 2e-3 1e-3 5e-4
 
 Each case runs from the frictionless static state (``relax="static"``, the same start for
 both integrators) with one numba thread, explicit first, then the adaptive integrator at
@@ -26,8 +27,10 @@ from pathlib import Path
 import skfric
 from skfric.presets import preset
 
-#: Named cases of the accuracy study: block and pressure (the preset's other values).
+#: Named cases of the accuracy study: block and pressure (the preset's other values);
+#: "small" is the block of ``tests/conftest.py small_params`` (H/4, the rod one cell wide).
 CASES = {
+    "small": dict(W=1.0, dx=0.25, rod_side=0.25),
     "default": dict(),
     "L1_W1_P0.004": dict(W=1.0, p_ext=0.004),
     "L1_W1_P0.012": dict(W=1.0, p_ext=0.012),
@@ -42,12 +45,18 @@ def bulk_events(summary: dict) -> list[dict]:
             for e in summary["events"] if e["bulk"]]
 
 
-def run_case(name: str, integrator: str, tol: float | None, u_end: float, dx: float,
-             runs: Path | None) -> dict:
+def run_case(name: str, integrator: str, tol: float | None, u_end: float,
+             dx: float | None, runs: Path | None) -> dict:
     """One run; its figures as a JSON-ready record."""
-    params = preset(dx=dx, u_end=u_end, **CASES[name]).replace(numerics__relax="static")
+    case = dict(CASES[name])
+    dx = case.pop("dx", 0.1) if dx is None else dx
+    rod_side = case.pop("rod_side", None)
+    # the mesh and the rod change together (the preset's rod, 0.1 H, needs dx <= 0.1 H)
+    params = preset(**case, u_end=u_end).replace(
+        geometry__dx=dx, loading__rod_side=rod_side, numerics__relax="static")
     if integrator == "adaptive":
         params = params.replace(numerics__integrator="adaptive", numerics__tol=tol)
+    dx = params.geometry.dx
     out = None if runs is None else runs / f"{name}_dx{dx:g}_{integrator}{tol or ''}"
     t0 = time.perf_counter()
     result = skfric.Simulation(params).run(out=out, threads=1)
@@ -85,7 +94,8 @@ def main(argv=None) -> None:
     ap.add_argument("--tol", nargs="+", type=float,
                     default=[skfric.Numerics().tol], help="adaptive tolerances")
     ap.add_argument("--u-end", type=float, default=0.07)
-    ap.add_argument("--dx", type=float, default=0.1)
+    ap.add_argument("--dx", type=float, default=None,
+                    help="cube side (default: the case's, else 0.1)")
     ap.add_argument("--skip-explicit", action="store_true",
                     help="only the adaptive runs (no deviations shown)")
     ap.add_argument("--out", type=Path, help="JSON lines file to append the records to")

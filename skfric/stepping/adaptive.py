@@ -60,11 +60,9 @@ from .constraints import D_NUMERICAL, D_VISCOUS, W_CONTACT, W_FRICTION, W_PRESSU
 from .explicit import ContactLoop
 from .implicit import _BandedCholesky
 
-_f8 = numba.float64[:]
-
 #: Weight of the step's end in the theta-method (1: backward Euler). Above 1/2 the stiff modes
-#: decay, by ``(1 - theta) / theta`` per step at most (0.82); below 1 an unstable mode is
-#: damped wrongly only where ``lambda h > 1 / (theta - 1/2)`` (20; backward Euler: 2).
+#: decay, by ``(1 - theta) / theta`` per step at most (0.92); a growing mode is damped
+#: wrongly only where ``lambda h > 1 / (theta - 1/2)`` (50; backward Euler: 2).
 THETA = 0.52
 
 #: Ratio of two neighbouring rungs of the step ladder.
