@@ -157,7 +157,7 @@ def test_an_interface_solve_that_does_not_converge_is_never_accepted():
     sim.loop.interface_tol = 1e-300
     with pytest.raises(SimulationError, match="did not converge in 1 sweeps at the smallest"):
         sim.run(threads=1)
-    assert sim.loop.rejected_pgs == sim.loop.rejected >= sim.loop.n_rungs - 1
+    assert sim.loop.rejected_interface == sim.loop.rejected >= sim.loop.n_rungs - 1
     assert sim.loop.steps == 0
 
 

@@ -341,7 +341,8 @@ class AdaptiveLoop(ContactLoop):
         more is a rejected step.
     interface_tol : float
         The interface solve converges when its velocities' last change moves no node by
-        more than ``interface_tol * tol_length`` over the step.
+        more than ``interface_tol * tol_length`` over the step and is below
+        ``SPEED_TOL v_rod``.
     memory_bytes : float
         The rungs' systems kept at most (least recently used dropped first).
     fixed_dofs : ndarray or None
@@ -354,7 +355,7 @@ class AdaptiveLoop(ContactLoop):
         The step the next step tries (time units).
     rejected : int
         Rejected steps (error or interface solve) since the loop started.
-    rejected_pgs : int
+    rejected_interface : int
         Of them, those whose interface solve did not converge.
     setups : int
         Step systems built (factorisations).
@@ -413,7 +414,7 @@ class AdaptiveLoop(ContactLoop):
         return int(self._control[2])
 
     @property
-    def rejected_pgs(self) -> int:
+    def rejected_interface(self) -> int:
         return int(self._control[3])
 
     def system(self, rung: int, rod_on: bool) -> StepSystem:
@@ -494,7 +495,7 @@ class AdaptiveLoop(ContactLoop):
 
     def stats(self) -> dict:
         """Rejections, factorisations and the ladder, for ``summary.json``."""
-        return {"rejected": self.rejected, "rejected_interface": self.rejected_pgs,
+        return {"rejected": self.rejected, "rejected_interface": self.rejected_interface,
                 "setups": self.setups, "setup_s": self.setup_s, "rungs": self.n_rungs,
                 "dt_min": self.dt, "dt_max": self.dt * LADDER_RATIO ** (self.n_rungs - 1),
                 "tol_length": self.tol_length, "mu_tol": self.mu_tol, "theta": THETA}
