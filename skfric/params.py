@@ -276,10 +276,11 @@ class Numerics:
         ``dt = dt_factor * dt_stable``. Its error depends on the case and the step (0.1 %
         at 300x on the default case, but 13 % at 300x on a 0.5 x 0.5 block, docs:
         "Performance"): check a result by halving ``dt_factor``.
-        ``"adaptive"``: backward Euler in the elasticity and the damping, the interface solved
-        to a tolerance every step, the step chosen by an error estimate
+        ``"adaptive"``: the theta-method (0.52) in the elasticity and the damping, the
+        interface solved to a tolerance every step, the step chosen by error estimates
         (:class:`skfric.stepping.adaptive.AdaptiveLoop`); it runs with ``relax="static"`` or
-        ``"speed"``.
+        ``"speed"``. Measured: within 0.13 % of the explicit loop on a small block, 1.5 %
+        off on the default case (docs: "Performance").
     dt_factor : float or None
         Step of the implicit integrator as a multiple of the explicit stable step, in
         ``(1, MAX_DT_FACTOR]``; required with ``integrator="implicit"``, and only there.
