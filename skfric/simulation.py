@@ -287,6 +287,7 @@ class Simulation:
             "max_ratio": float(series["ratio"].max()) if series["ratio"].size else None,
             "drop_threshold": drop,
             "steps": steps,
+            "U_end": self.loop.rod_displacement,
             "dt": self.dt,
             "dt_stable": self.dt_stable,
             "n_dofs": ndof,

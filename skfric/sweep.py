@@ -322,6 +322,10 @@ def _has_checkpoint(folder: Path) -> bool:
 
 
 def _end_u(summary: dict) -> float:
+    """The rod displacement a run ended at: ``U_end`` (recorded since the adaptive
+    integrator, whose steps vary), else steps x dt x v_rod (a fixed step)."""
+    if "U_end" in summary:
+        return summary["U_end"]
     return summary["steps"] * summary["dt"] * summary["params"]["loading"]["v_rod"]
 
 

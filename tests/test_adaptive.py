@@ -207,3 +207,24 @@ def test_cli_runs_the_adaptive_integrator(tmp_path):
     assert row[-1] > 10 * summary["dt"]
     assert (out / "step_vs_U.png").stat().st_size > 1000
     assert "factorisations" in proc.stdout
+
+
+def test_a_sweep_of_adaptive_cases_sees_them_completed(tmp_path):
+    """A finished adaptive case counts as completed (its end U is recorded: steps x the
+    smallest step is not how far a run of varying steps went), so a second call of the
+    same sweep runs nothing."""
+    pytest.importorskip("distributed")
+    command = [sys.executable, "-m", "skfric", "sweep", "--out", str(tmp_path), "--L", "0.4",
+               "--W", "0.4", "--integrator", "adaptive", "--relax", "static", "--u-end",
+               "1e-3", "--tol", "1e-3", "2e-3", "--quiet"]
+    first = subprocess.run(command, capture_output=True, text=True)
+    assert first.returncode == 0, first.stderr
+    summaries = sorted(tmp_path.glob("cases/*/summary.json"))
+    assert len(summaries) == 2
+    for path in summaries:
+        assert json.loads(path.read_text())["U_end"] >= 1e-3
+    stamps = [path.stat().st_mtime_ns for path in summaries]
+    second = subprocess.run(command, capture_output=True, text=True)
+    assert second.returncode == 0, second.stderr
+    assert "2 completed" in second.stdout + second.stderr
+    assert [path.stat().st_mtime_ns for path in summaries] == stamps
