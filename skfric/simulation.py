@@ -77,9 +77,7 @@ class Simulation:
         num = self.params.numerics
         if num.integrator == "implicit":
             return num.dt_factor * self.dt_stable
-        if num.integrator == "adaptive":  # its smallest step
-            return num.safety * self.dt_stable
-        if num.dt is None:
+        if num.dt is None:  # the explicit step, and the adaptive integrator's smallest
             return num.safety * self.dt_stable
         if num.dt > self.dt_stable:
             raise ValueError(f"dt = {num.dt:g} exceeds the stability limit of this mesh: "

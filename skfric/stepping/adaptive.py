@@ -283,6 +283,7 @@ class StepSystem:
         diag = np.diag(self.S).reshape(-1, 3)[:, :2]
         free_t = free[bottom_dofs].reshape(-1, 3)[:, :2]
         self.s_t = (diag * free_t).sum(axis=1) / np.maximum(free_t.sum(axis=1), 1.0)
+        self.moving = free.astype(bool)  # the DOFs whose positions the error estimate sees
         self.setup_s = time.perf_counter() - t0
         self.nbytes = int(band.nbytes + self.S.nbytes + self.L_bb.nbytes)
 
@@ -399,6 +400,7 @@ class AdaptiveLoop(ContactLoop):
         self._last = np.zeros(1)
         self._state0 = self.law_state.copy()
         self.last_elapsed = 0.0
+        self.sweeps_last = 0  # Gauss-Seidel sweeps of the last trial step
 
     # ------------------------------------------------------------------ the ladder
     @property
@@ -454,11 +456,8 @@ class AdaptiveLoop(ContactLoop):
         when a step could not be taken (:attr:`failure` says why)."""
         t_end = self.t + duration
         while self.t < t_end:
-            h = self._step(self.t, True)
-            if h == 0.0:
+            if self.advance(1) == 0:
                 return False
-            self.t += h
-            self.steps += 1
         return True
 
     def advance(self, n_steps: int) -> int:
@@ -579,8 +578,7 @@ class AdaptiveLoop(ContactLoop):
             self.law_state[:] = self._state0
             return (math.inf, math.inf), None
         dv = sys_.back(z, v_b - v[B])
-        moving = np.ones(u.size, bool)
-        moving[sys_.held] = False  # prescribed: no error in their positions
+        moving = sys_.moving  # the held DOFs are prescribed: no error in their positions
         # the theta-method's local error in u: (theta - 1/2) h^2 a + h^3 j / 12 (a, j: the
         # acceleration and its rate), from the velocity changes of this and the last step
         h_prev = self._last[0]
