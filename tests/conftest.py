@@ -26,6 +26,19 @@ def small_params(law=None, *, L=1.0, W=1.0, H=1.0, dx=0.25, p_ext=0.006, v_rod=2
     )
 
 
+def assert_resumes_bit_for_bit(params, u_break, folder):
+    """Run ``params`` without a break, and again to ``u_break`` with a final checkpoint in
+    ``folder`` resumed to ``params.u_end``: every time series must have the same bits."""
+    from skfric import Simulation
+    from skfric.checkpoint import Checkpointer
+    whole = Simulation(params).run(threads=1)
+    first = Simulation(params.replace(u_end=u_break))
+    first.run(threads=1, checkpointer=Checkpointer(folder, every_steps=10 ** 9))
+    resumed = Simulation.resume(folder, params).run(threads=1)
+    for name, data in whole.series.items():
+        np.testing.assert_array_equal(resumed.series[name], data, err_msg=name)
+
+
 @pytest.fixture
 def rng():
     return np.random.default_rng(12345)

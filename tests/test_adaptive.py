@@ -10,13 +10,12 @@ import scipy.sparse as sp
 
 import laws
 from skfric import Simulation
-from skfric.checkpoint import Checkpointer
 from skfric.record import COLUMN
 from skfric.simulation import SimulationError
 from skfric.stepping.adaptive import AdaptiveLoop, StepSystem, interface_last_order
 from skfric.stepping.static import static_equilibrium
 
-from conftest import small_params
+from conftest import assert_resumes_bit_for_bit, small_params
 
 
 def _adaptive(law=None, **kwargs):
@@ -165,13 +164,7 @@ def test_resume_is_bit_for_bit(tmp_path):
     """A run resumed from a checkpoint in the middle of its loading gives the same bits as
     the run without a break (the controller's rung, streak and the last interface forces
     are in the checkpoint)."""
-    params = _adaptive(u_end=6e-3)
-    whole = Simulation(params).run(threads=1)
-    first = Simulation(params.replace(u_end=3e-3))
-    first.run(threads=1, checkpointer=Checkpointer(tmp_path, every_steps=10 ** 9))
-    resumed = Simulation.resume(tmp_path, params).run(threads=1)
-    for name, data in whole.series.items():
-        np.testing.assert_array_equal(resumed.series[name], data, err_msg=name)
+    assert_resumes_bit_for_bit(_adaptive(u_end=6e-3), 3e-3, tmp_path)
 
 
 @pytest.mark.parametrize("kwargs, message", [

@@ -27,7 +27,7 @@ from skfric.stepping.static import static_equilibrium
 from skfric.sweep import settings_key
 from skfric.symmetry import WholeBlock, mirrored_mesh
 
-from conftest import small_params
+from conftest import assert_resumes_bit_for_bit, small_params
 
 BLOCK = dict(L=0.5, W=0.4, dx=0.1)
 
@@ -301,11 +301,4 @@ def test_earlier_sweep_keys_stay():
 def test_half_resume_is_bit_for_bit(tmp_path):
     """A half block resumed from a checkpoint gives the bits of the run without a break
     (the whole block's energies at the start, doubled, are in the checkpoint's stage)."""
-    from skfric.checkpoint import Checkpointer
-    params = _params(True, u_end=4e-3)
-    whole = Simulation(params).run(threads=1)
-    first = Simulation(params.replace(u_end=2e-3))
-    first.run(threads=1, checkpointer=Checkpointer(tmp_path, every_steps=10 ** 9))
-    resumed = Simulation.resume(tmp_path, params).run(threads=1)
-    for name, data in whole.series.items():
-        np.testing.assert_array_equal(resumed.series[name], data, err_msg=name)
+    assert_resumes_bit_for_bit(_params(True, u_end=4e-3), 2e-3, tmp_path)
