@@ -241,7 +241,9 @@ def restore(sim, data: dict) -> dict:
     for k, work in enumerate(loop.work):
         work[:] = data[f"work_{k}"]
     for name, array in loop.checkpoint_arrays().items():
-        array[...] = data[f"extra_{name}"]
+        # an entry added since an earlier version wrote the checkpoint keeps its start value
+        if f"extra_{name}" in data:
+            array[...] = data[f"extra_{name}"]
     loop.t = float(meta["t"])
     loop.steps = int(meta["steps"])
     rec.rows = [tuple(row) for row in _complete_rows(data["rows"], meta["dt"])]

@@ -12,7 +12,8 @@ import laws
 from skfric import Simulation
 from skfric.record import COLUMN
 from skfric.simulation import SimulationError
-from skfric.stepping.adaptive import AdaptiveLoop, StepSystem, interface_last_order
+from skfric.stepping import adaptive
+from skfric.stepping.adaptive import AdaptiveLoop, StepSystem, interface_gs, interface_last_order
 from skfric.stepping.static import static_equilibrium
 
 from conftest import assert_resumes_bit_for_bit, small_params
@@ -110,20 +111,44 @@ def test_steps_grow_while_sticking_and_shrink_in_the_slips(pushed):
     assert result.summary["n_bulk"] >= 1
 
 
-def test_adaptive_matches_the_explicit_loop_on_a_small_block(pushed):
+@pytest.fixture(scope="module")
+def explicit_reference(pushed):
+    """The explicit loop on the same block from the same static state."""
+    sim, _ = pushed
+    return Simulation(sim.params.replace(numerics__integrator="explicit")).run(threads=1)
+
+
+def test_adaptive_matches_the_explicit_loop_on_a_small_block(pushed, explicit_reference):
     """Same block, same static start: the first peak of F_T/F_N within 0.5 % of the
-    explicit loop's (measured +0.2 %; the explicit loop itself moves by 0.1 % when its step
-    is halved) and its U within 2 %; the later peaks within 1.5 % (measured -0.1 to +0.9 %
-    over tolerances from 1e-4 to 1e-3: a later cycle carries the whole history)."""
+    explicit loop's (measured +0.3 %; the explicit loop itself moves by 0.1 % when its step
+    is halved) and its U within 2 %; the later peaks within 1.5 % (measured +0.2 and
+    +0.3 %; -0.1 to +0.9 % over tolerances from 1e-4 to 1e-3 before the slip velocities'
+    error estimate: a later cycle carries the whole history)."""
     sim, result = pushed
-    explicit = Simulation(sim.params.replace(numerics__integrator="explicit"))
-    reference = explicit.run(threads=1)
+    reference = explicit_reference
     mu, mu_ref = result.summary["mu_m"], reference.summary["mu_m"]
     assert len(mu) == len(mu_ref) >= 2
     assert abs(mu[0] / mu_ref[0] - 1) < 5e-3
     assert np.allclose(mu[1:], mu_ref[1:], rtol=1.5e-2)
     u, u_ref = result.summary["U_at_mu_m"][0], reference.summary["U_at_mu_m"][0]
     assert abs(u - u_ref) < 0.02 * u_ref
+
+
+def test_the_creeping_interface_follows_the_explicit_loop_without_ringing(
+        pushed, explicit_reference):
+    """While the block is loaded towards its first peak (U from 0.1 to 0.95 of the peak's)
+    the largest slip speed of each record is that of the explicit loop at the same U:
+    median deviation below 1e-3 v_rod (measured 2.4e-4). Without the slip velocities'
+    error estimate the steps there pass the displacement's and the creeping nodes' speeds
+    ring step to step: median deviation 0.1 v_rod."""
+    sim, result = pushed
+    s, r = result.series, explicit_reference.series
+    u_peak = explicit_reference.summary["U_at_mu_m"][0]
+    loading = (s["U"] > 0.1 * u_peak) & (s["U"] < 0.95 * u_peak)
+    expected = np.interp(s["U"][loading], r["U"], r["max_slip_speed"])
+    deviation = np.abs(s["max_slip_speed"][loading] - expected)
+    assert loading.sum() > 100
+    assert np.median(deviation) < 1e-3 * sim.params.loading.v_rod
 
 
 def test_constant_friction_slides_at_its_coefficient():
@@ -158,6 +183,67 @@ def test_an_interface_solve_that_does_not_converge_is_never_accepted():
         sim.run(threads=1)
     assert sim.loop.rejected_interface == sim.loop.rejected >= sim.loop.n_rungs - 1
     assert sim.loop.steps == 0
+
+
+def _gauss_seidel_on(S, free, max_sweeps, give_up):
+    """:func:`interface_gs` with every node open and no friction: plain Gauss-Seidel on
+    ``S v = S free``."""
+    n_b = free.size // 3
+    law = laws.Coulomb(mu_s=0.5, mu_k=0.5)
+    state = law.initial_state(n_b)
+    v = np.zeros(free.size)
+    out = [np.empty(free.size), np.empty(n_b), np.empty(n_b), np.empty(n_b, bool)]
+    s_t = np.ones(n_b)
+    sweeps, converged = interface_gs(1.0, 1.0, np.ones(n_b), free, S, s_t, law.slip,
+                                     law.param_array(n_b), state, state.copy(), v, *out,
+                                     max_sweeps, 1e-12, give_up)
+    return sweeps, converged, v
+
+
+@pytest.mark.parametrize("coupling, converges", [(0.3, True), (0.99, False)])
+def test_the_interface_solve_gives_up_only_when_it_cannot_converge(coupling, converges):
+    """Two open nodes coupled by ``c`` in each component: Gauss-Seidel contracts by ``c^2``
+    per sweep, so ``c = 0.3`` converges to 1e-12 in about 13 sweeps (the same sweeps and
+    bits whether or not it may give up), while ``c = 0.99`` needs about 1,400: it gives
+    up once its measured rate (0.98, from the last ``RATE_WINDOW`` sweeps) shows it, a
+    few sweeps after the first ``RATE_WINDOW``, instead of running all 200."""
+    S = np.kron(np.array([[1.0, coupling], [coupling, 1.0]]), np.eye(3))
+    free = np.random.default_rng(3).standard_normal(6)
+    runs = [_gauss_seidel_on(S, free, 200, give_up) for give_up in (True, False)]
+    (sweeps, converged, v), (sweeps_all, converged_all, v_all) = runs
+    assert converged is converged_all is converges
+    if converges:
+        assert sweeps == sweeps_all < 20
+        np.testing.assert_array_equal(v, v_all)
+        np.testing.assert_allclose(v, free, atol=1e-11)
+    else:
+        assert adaptive.RATE_WINDOW < sweeps <= adaptive.RATE_WINDOW + 5
+        assert sweeps_all == 200
+
+
+def test_a_rung_whose_interface_solve_failed_waits_longer_after_each_failure():
+    """An interface solve that fails at rung 3 and above (forced): rung 3 is tried again
+    after ``RETRY_WAIT`` accepted steps, then after twice, four times as many; it is never
+    tried in between, and every accepted step is at rung 2."""
+    sim = Simulation(_adaptive(u_end=1e-3))
+    loop = sim.loop
+    state = static_equilibrium(sim.matrices, sim.f_ext, sim.block)
+    loop.start_from(state.u, state.normal)
+    tried = []
+    real_try = loop._try
+
+    def failing_above_2(sys_, t, rod_on):
+        rung = int(round(np.log2(sys_.h / loop.dt)))
+        tried.append((rung, loop.steps))
+        return ((np.inf, np.inf), None) if rung >= 3 else real_try(sys_, t, rod_on)
+
+    loop._try = failing_above_2
+    w = adaptive.RETRY_WAIT
+    loop.advance(7 * w + 3)
+    retries = [steps for rung, steps in tried if rung == 3][1:]  # after the first descent
+    assert np.diff(retries).tolist() == [2 * w, 4 * w]
+    assert retries[0] == tried[[r for r, _ in tried].index(2)][1] + w
+    assert loop.rung == 2
 
 
 def test_resume_is_bit_for_bit(tmp_path):

@@ -23,6 +23,7 @@ from skfric.cli.run_folder import default_out
 from skfric.mesh import build_mesh
 from skfric.params import Geometry, Loading, Numerics
 from skfric.presets import default_params, from_settings
+from skfric.stepping import adaptive
 from skfric.stepping.static import static_equilibrium
 from skfric.sweep import settings_key
 from skfric.symmetry import WholeBlock, mirrored_mesh
@@ -124,6 +125,10 @@ def test_half_static_state_is_the_whole_blocks_on_the_half():
 #: 3e-3 apart before the first peak, mu_M 0.19 %); at 1e-7 the steps stay the same up to
 #: the bulk slip (F_T 2e-8 apart before it, mu_M 2e-8).
 TIGHT_INTERFACE = 1e-7
+#: The interface solves' speed tolerance of these runs over v_rod (the default 1e-4 leaves
+#: the creeping nodes' speeds differing by ~1 % of the slip velocities' error estimate
+#: between the half and the whole, enough to take different steps near its threshold).
+TIGHT_SPEED = 1e-10
 U_END = 0.014  # the first bulk slip is at U = 0.0127
 SNAPSHOTS = (0.004, 0.008, 0.012)
 
@@ -133,6 +138,7 @@ def pushed():
     """The half block and its mirror-symmetric whole block, pushed through the first bulk
     slip from the same static state, with the same step ladder."""
     monkeypatch = pytest.MonkeyPatch()
+    monkeypatch.setattr(adaptive, "SPEED_TOL", TIGHT_SPEED)
     runs = []
     for half in (True, False):
         params = _params(half, u_end=U_END).replace(snapshot_u=SNAPSHOTS)
@@ -140,22 +146,36 @@ def pushed():
         sim.loop.interface_tol = TIGHT_INTERFACE
         sim.loop.max_sweeps = 100_000
         runs.append((sim, sim.run(threads=1)))
+    monkeypatch.undo()
     return runs
 
 
+def _records_with_the_same_steps(half, full):
+    """The records before the whole block's first peak up to the first one where the two
+    runs took a different step; at least 90 % of them (an error estimate within the
+    interface solves' tolerance of its threshold decides a step either way: measured
+    94 %)."""
+    peak = int(np.searchsorted(full.series["U"], full.summary["U_at_mu_m"][0]))
+    differ = ~np.isclose(half.series["dt"][:peak], full.series["dt"][:peak], rtol=1e-9)
+    first = int(np.argmax(differ)) if differ.any() else peak
+    assert first > max(200, 0.9 * peak)
+    return first
+
+
 def test_half_push_gives_the_whole_blocks_series(pushed):
-    """Before the first bulk slip every record agrees: the same U (measured 7e-14), F_T/F_N
-    to 1e-6 relative (measured 1.3e-8), F_N, the bottom reaction, the elastic energy and
-    the works to 1e-6 of their largest values (measured 2e-10 to 1.2e-7; the half's
-    doubled), the kinetic energy and the friction's dissipation, which the interface
-    solves' tolerance sets, to 1e-4 and 1e-5 (measured 2.8e-6, 7.6e-7); then mu_M of every
-    bulk event within 0.2 % (measured 2e-8) and the same count."""
+    """Before the first bulk slip, while the two take the same steps
+    (:func:`_records_with_the_same_steps`), every record agrees: the same U (measured
+    8e-14), F_T/F_N to 1e-6 relative (measured 5e-11), F_N, the bottom reaction, the
+    elastic energy and the works to 1e-6 of their largest values (measured 5e-13 to
+    7e-10; the half's doubled), the kinetic energy and the friction's dissipation, which
+    the interface solves' tolerance sets, to 1e-4 and 1e-5 (measured 3e-9, 1e-9, with
+    the tight speed tolerance of these runs); then mu_M of every bulk event within 0.2 %
+    (measured 1e-5, the steps differing shortly before the slip) and the same count."""
     (hsim, half), (fsim, full) = pushed
     assert hsim.dt_stable == pytest.approx(fsim.dt_stable, rel=1e-10)  # the same ladder
     assert hsim.block.n_dofs < 0.7 * fsim.block.n_dofs
     a, b = half.series, full.series
-    first = int(np.searchsorted(b["U"], full.summary["U_at_mu_m"][0]))
-    assert first > 200
+    first = _records_with_the_same_steps(half, full)
     np.testing.assert_allclose(a["U"][:first], b["U"][:first], rtol=1e-9)
     np.testing.assert_array_equal(a["F_N"], b["F_N"])
     bounds = dict(ratio=1e-6, F_bottom=1e-6, elastic=1e-6, rod_work=1e-6, pressure_work=1e-6,
@@ -195,7 +215,7 @@ def test_half_push_gives_the_whole_blocks_interface(pushed):
         np.testing.assert_array_equal(a["slip"][k] & contact_a, b["slip"][k] & contact_b)
     assert (a["slip"][-1] & (a["p"][-1] > lifted)).sum() >= 3  # a precursor by then
     # the recorded areas: the same up to those lifted nodes (at most their area)
-    first = int(np.searchsorted(full.series["U"], full.summary["U_at_mu_m"][0]))
+    first = _records_with_the_same_steps(half, full)
     edge = a["area"][a["p"][-1] <= lifted].sum()
     for name in ("slip_area", "contact_area"):
         diff = np.abs(half.series[name][:first] - full.series[name][:first])

@@ -20,11 +20,14 @@ with ``lambda h > 50`` are affected, and the same block's three bulk slips came 
 0.1 % of the explicit loop (``docs/performance.md``).
 
 Steps are rejected, and taken again smaller, when the local error estimate of the
-displacement exceeds ``tol_length``, when a node's friction coefficient changes by more than
-``mu_tol`` (the interface's own scale: the precursors' slip weakens it), or when the
-interface solve did not converge; a rejection is never accepted silently, and the counts are
-kept. At the smallest step (the explicit stable step, which resolves everything the explicit
-loop resolves) the error estimates are not enforced, but the interface solve still is.
+displacement exceeds ``tol_length``, when the second difference of a bottom node's slip
+velocity exceeds ``speed_tol`` of ``v_rod`` plus its speed (the creep of a precursor phase
+is otherwise resolved in displacement but rings in speed), when a node's friction
+coefficient changes by more than ``mu_tol`` (the interface's own scale: the precursors'
+slip weakens it), or when the interface solve did not converge; a rejection is never
+accepted silently, and the counts are kept. At the smallest step (the explicit stable step,
+which resolves everything the explicit loop resolves) the error estimates are not enforced,
+but the interface solve still is.
 
 The steps lie on a geometric ladder ``h_k = h_min 2^k``, so that a few factorisations of
 ``A`` serve a whole run: each rung's system (:class:`StepSystem`) is built once and kept while
@@ -74,9 +77,22 @@ GROW_BELOW = 0.2
 #: The friction coefficients' largest change per step over ``Numerics.tol`` (0.01 at the
 #: default tolerance 1e-3).
 MU_TOL_OVER_TOL = 10.0
+#: The slip velocities' largest local error estimate per step over ``Numerics.tol``, as a
+#: fraction of ``v_rod + |v|`` (0.01 at the default tolerance). Without it the steps of a
+#: precursor phase (64 explicit steps at ``H/10``) pass the displacement's error estimate
+#: while the creeping nodes' speeds ring step to step by ~0.2 ``v_rod`` around the
+#: regularised static friction's ``v_e``, and the slip area and ``mu_M`` follow the ringing.
+SPEED_TOL_OVER_TOL = 10.0
 #: The interface solve's velocities are converged to this fraction of ``v_rod`` (and to
 #: ``interface_tol`` of the displacement tolerance over the step).
 SPEED_TOL = 1e-4
+#: Sweeps over which :func:`interface_gs` measures its contraction before giving up.
+RATE_WINDOW = 10
+#: Accepted steps before a rung whose interface solve failed is tried again; doubled at
+#: each failure there in a row, up to ``RETRY_WAIT_MAX`` (a precursor phase otherwise
+#: alternates: every second step tries the rung above, fails, and costs its sweeps).
+RETRY_WAIT = 8
+RETRY_WAIT_MAX = 512
 #: Rod displacement per step at most this fraction of ``dx``: the interface is resolved in
 #: space as the rod moves, whatever the error estimate says.
 ROD_STEP_OVER_DX = 0.01
@@ -116,7 +132,7 @@ def _set_velocity(S, i, dv, v, p):
 
 @numba.njit(cache=True)
 def interface_gs(h, dt_law, u_b, free_b, S, s_t, slip, law_params, law_state, state0, v, p,
-                 speed, mu_out, closed, max_sweeps, tol_v):
+                 speed, mu_out, closed, max_sweeps, tol_v, give_up):
     """Gauss-Seidel on the bottom's velocities for the contact and friction.
 
     The impulses on the bottom DOFs are ``p = S (v - free_b)``, ``S`` the bottom's Schur
@@ -166,6 +182,11 @@ def interface_gs(h, dt_law, u_b, free_b, S, s_t, slip, law_params, law_state, st
     max_sweeps : int
     tol_v : float
         Converged when a sweep changes no velocity by more than ``tol_v``.
+    give_up : bool
+        Stop early, not converged, once the sweeps' observed contraction (over the last
+        ``RATE_WINDOW`` sweeps) cannot reach ``tol_v`` within ``max_sweeps``: a step whose
+        system has a growing mode near ``lambda theta h = 1`` stalls there, and the sweeps
+        it would waste are most of a precursor phase's cost.
 
     Returns
     -------
@@ -181,6 +202,7 @@ def interface_gs(h, dt_law, u_b, free_b, S, s_t, slip, law_params, law_state, st
         p[i] = acc
     sweeps = 0
     converged = False
+    history = np.empty(max_sweeps)
     for sweep in range(max_sweeps):
         sweeps += 1
         change = 0.0
@@ -215,6 +237,11 @@ def interface_gs(h, dt_law, u_b, free_b, S, s_t, slip, law_params, law_state, st
         if change <= tol_v:
             converged = True
             break
+        history[sweep] = change
+        if give_up and sweep >= RATE_WINDOW:
+            rate = (change / history[sweep - RATE_WINDOW]) ** (1.0 / RATE_WINDOW)
+            if rate >= 1.0 or sweeps + math.log(tol_v / change) / math.log(rate) > max_sweeps:
+                break
     return sweeps, converged
 
 
@@ -337,6 +364,9 @@ class AdaptiveLoop(ContactLoop):
         ``ROD_STEP_OVER_DX dx``.
     mu_tol : float
         Largest change of a node's friction coefficient in a step.
+    speed_tol : float
+        Largest local error estimate of a bottom node's tangential velocity in a step, as a
+        fraction of ``v_rod`` plus the node's speed.
     max_sweeps : int
         Gauss-Seidel sweeps per interface solve (:func:`interface_gs`); a solve that needs
         more is a rejected step.
@@ -366,7 +396,7 @@ class AdaptiveLoop(ContactLoop):
 
     def __init__(self, matrices, f_ext, bottom_nodes, rod_dofs, law, dt, v_rod,
                  block: BlockMesh, tol_length: float, dt_max: float | None = None,
-                 mu_tol: float = 0.01, max_sweeps: int = 200,
+                 mu_tol: float = 0.01, speed_tol: float = 0.01, max_sweeps: int = 200,
                  interface_tol: float = 0.01, memory_bytes: float = 4e9,
                  fixed_dofs: np.ndarray | None = None):
         super().__init__(matrices, f_ext, bottom_nodes, rod_dofs, law, dt, v_rod)
@@ -381,6 +411,7 @@ class AdaptiveLoop(ContactLoop):
         self.n_rungs = 1 + max(0, int(math.floor(math.log(dt_max / self.dt)
                                                  / math.log(LADDER_RATIO) + 1e-9)))
         self.mu_tol = float(mu_tol)
+        self.speed_tol = float(speed_tol)
         self.max_sweeps = int(max_sweeps)
         self.interface_tol = float(interface_tol)
         self.memory_bytes = float(memory_bytes)
@@ -395,6 +426,9 @@ class AdaptiveLoop(ContactLoop):
         # rejections: all, by the interface solve), the friction coefficients and the
         # velocity change of the last step, and its size
         self._control = np.array([self.n_rungs - 1, 0, 0, 0], dtype=np.int64)
+        # the lowest rung barred since its interface solve failed, the accepted steps until
+        # it is tried again, and the wait after its next failure
+        self._barred = np.array([self.n_rungs, 0, RETRY_WAIT], dtype=np.int64)
         self._mu = np.zeros(self.bottom_nodes.size)
         self._dv_prev = np.zeros(self.u.size)
         self._last = np.zeros(1)
@@ -439,13 +473,15 @@ class AdaptiveLoop(ContactLoop):
 
     def checkpoint_arrays(self) -> dict:
         """The controller, the last step's friction coefficients, velocity change and size."""
-        return {"adaptive_control": self._control, "friction_coefficient": self._mu,
-                "velocity_change": self._dv_prev, "last_step": self._last}
+        return {"adaptive_control": self._control, "barred_rung": self._barred,
+                "friction_coefficient": self._mu, "velocity_change": self._dv_prev,
+                "last_step": self._last}
 
     def start_from(self, u: np.ndarray, normal: np.ndarray | None = None) -> None:
         """As :meth:`ContactLoop.start_from`; the controller starts from the top rung."""
         super().start_from(u, normal)
         self._control[:] = (self.n_rungs - 1, 0, 0, 0)
+        self._barred[:] = (self.n_rungs, 0, RETRY_WAIT)
         self._mu[:] = 0.0
         self._dv_prev[:] = 0.0
         self._last[0] = 0.0
@@ -497,12 +533,13 @@ class AdaptiveLoop(ContactLoop):
         return {"rejected": self.rejected, "rejected_interface": self.rejected_interface,
                 "setups": self.setups, "setup_s": self.setup_s, "rungs": self.n_rungs,
                 "dt_min": self.dt, "dt_max": self.dt * LADDER_RATIO ** (self.n_rungs - 1),
-                "tol_length": self.tol_length, "mu_tol": self.mu_tol, "theta": THETA}
+                "tol_length": self.tol_length, "mu_tol": self.mu_tol, "speed_tol": self.speed_tol,
+                "theta": THETA}
 
     def _step(self, t: float, rod_on: bool) -> float:
         """One accepted step from time ``t``; its size, or 0 when none could be taken (the
         interface solve failed at the smallest step, or the state is not finite)."""
-        ctl = self._control
+        ctl, barred = self._control, self._barred
         while True:
             rung = int(ctl[0])
             sys_ = self.system(rung, rod_on)
@@ -513,6 +550,14 @@ class AdaptiveLoop(ContactLoop):
             if not np.isfinite(err_u):  # the interface solve did not converge
                 ctl[3] += 1
                 down = 1
+                # bar this rung and those above it for a while, longer after each failure
+                # in a row at it
+                if rung == barred[0]:
+                    barred[2] = min(2 * barred[2], RETRY_WAIT_MAX)
+                elif rung < barred[0]:
+                    barred[2] = RETRY_WAIT
+                barred[0] = min(barred[0], rung)
+                barred[1] = barred[2]
             else:  # aim at half the tolerances: the error grows as h^2, the mu change as h
                 down = max(1, math.ceil(0.5 * math.log2(max(2.0 * err_u, 1.0))),
                            math.ceil(math.log2(max(2.0 * err_mu, 1.0))))
@@ -527,8 +572,13 @@ class AdaptiveLoop(ContactLoop):
         if not np.isfinite(self.v).all():
             return 0.0
         ctl[1] += 1
+        if barred[1] > 0:
+            barred[1] -= 1
+        if rung >= barred[0]:  # a step at the barred rung succeeded: the bar is lifted
+            barred[:] = (self.n_rungs, 0, RETRY_WAIT)
+        top = self.n_rungs if barred[1] == 0 else min(self.n_rungs, barred[0])
         if (err_u < GROW_BELOW and err_mu < 2.0 * GROW_BELOW and ctl[1] >= 2
-                and rung + 1 < self.n_rungs):
+                and rung + 1 < top):
             ctl[0] = rung + 1
             ctl[1] = 0
         return sys_.h
@@ -540,9 +590,10 @@ class AdaptiveLoop(ContactLoop):
         Returns
         -------
         errors : tuple of float
-            The displacement's error estimate over ``tol_length`` and the largest change
-            of a friction coefficient over ``mu_tol``; both inf when the interface solve
-            did not converge.
+            The larger of the displacement's error estimate over ``tol_length`` and the
+            slip velocities' over ``speed_tol`` (both grow as ``h^2``), and the largest
+            change of a friction coefficient over ``mu_tol``; both inf when the interface
+            solve did not converge.
         trial : tuple or None
             ``(dv, p_b, speed, mu)`` of an acceptable step, None for a rejected one.
         """
@@ -572,7 +623,7 @@ class AdaptiveLoop(ContactLoop):
         sweeps, converged = interface_gs(
             th, h, u_pre[3 * self.bottom_nodes + 2], free_b, sys_.S, sys_.s_t,
             self.law.slip, self.law_params, self.law_state, self._state0, v_b, p_b, speed,
-            mu, closed, self.max_sweeps, tol_v)
+            mu, closed, self.max_sweeps, tol_v, sys_.h != self.dt)
         self.sweeps_last = sweeps
         if not converged:
             self.law_state[:] = self._state0
@@ -585,6 +636,14 @@ class AdaptiveLoop(ContactLoop):
         jerk = dv - (h / h_prev) * self._dv_prev if h_prev > 0.0 else dv
         err_u = float(np.max((THETA - 0.5) * h * np.abs(dv[moving])
                              + h / 12.0 * np.abs(jerk[moving]), initial=0.0)) / self.tol_length
+        # the slip velocities' second difference ~ h^2 (their acceleration's rate): small
+        # where a step resolves them, the oscillation's size where a lightly damped mode
+        # rings (the theta-method maps it to a factor ~ -(1 - theta) / theta per step)
+        jerk_t = jerk[B].reshape(nb, 3)[:, :2]
+        speed_scale = self.v_rod + np.hypot(v_b[0::3], v_b[1::3])
+        err_v = float(np.max(np.hypot(jerk_t[:, 0], jerk_t[:, 1]) / speed_scale,
+                             initial=0.0)) / self.speed_tol
+        err_u = max(err_u, err_v)  # both grow as h^2
         err_mu = float(np.max(np.abs(mu - self._mu), initial=0.0)) / self.mu_tol
         if not (err_u <= 1.0 and err_mu <= 1.0) and sys_.h != self.dt:
             self.law_state[:] = self._state0
