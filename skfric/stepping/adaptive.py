@@ -533,8 +533,8 @@ class AdaptiveLoop(ContactLoop):
         return {"rejected": self.rejected, "rejected_interface": self.rejected_interface,
                 "setups": self.setups, "setup_s": self.setup_s, "rungs": self.n_rungs,
                 "dt_min": self.dt, "dt_max": self.dt * LADDER_RATIO ** (self.n_rungs - 1),
-                "tol_length": self.tol_length, "mu_tol": self.mu_tol, "speed_tol": self.speed_tol,
-                "theta": THETA}
+                "tol_length": self.tol_length, "mu_tol": self.mu_tol,
+                "speed_tol": self.speed_tol, "theta": THETA}
 
     def _step(self, t: float, rod_on: bool) -> float:
         """One accepted step from time ``t``; its size, or 0 when none could be taken (the

@@ -1,0 +1,109 @@
+"""Continue one state with several integrators: where do their trajectories part?
+
+Usage (dimensionless units H = rho = E = 1)::
+
+    python benchmarks/adaptive_continuation.py --u0 0.0255 --u1 0.0325 \\
+        --runs adaptive tol5e-4 dtmax0.008 explicit --out OUT
+
+Runs the default case (``relax="static"``) with the adaptive integrator at the default
+tolerance up to ``U = --u0``, keeps that state (displacements, velocities, interface
+forces, law state, time), and continues it to ``--u1`` with each of ``--runs``:
+``adaptive`` (the same loop), ``tolX`` (a new adaptive loop at tolerance X), ``dtmaxX``
+(at the default tolerance with the step capped at X) and ``explicit`` (the explicit loop;
+its velocity is taken as the state's). Every ``2e-5`` of U each continuation records U,
+the slip area (fraction of bottom nodes in contact and faster than the recorder's slip
+threshold), the largest slip speed and F_T/F_N. Prints, per continuation, its wall time,
+its steps and the peak of F_T/F_N with its U, and, every ``--every`` of U, one line with
+the three recorded values of each; ``--out`` writes them to ``OUT/<name>.npy`` (columns U,
+slip fraction, largest slip speed, F_T/F_N).
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import numpy as np
+
+from skfric import presets
+from skfric.simulation import Simulation, slip_threshold
+from skfric.stepping.static import static_equilibrium
+
+STATE = ("u", "v", "rod_u0", "normal", "traction", "speed", "law_state")
+RECORD_DU = 2e-5
+
+
+def continuation(params, name: str):
+    """The simulation that continues the state as ``name`` says."""
+    if name == "explicit":
+        return Simulation(params)
+    numerics = {"numerics__integrator": "adaptive"}
+    if name.startswith("tol"):
+        numerics["numerics__tol"] = float(name[3:])
+    elif name.startswith("dtmax"):
+        numerics["numerics__dt_max"] = float(name[5:])
+    elif name != "adaptive":
+        raise SystemExit(f"--runs: {name!r} is not adaptive, tolX, dtmaxX or explicit")
+    return Simulation(params.replace(**numerics))
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--u0", type=float, default=0.0255, help="U of the common state")
+    ap.add_argument("--u1", type=float, default=0.0325, help="U the continuations end at")
+    ap.add_argument("--runs", nargs="+", default=["adaptive", "explicit"])
+    ap.add_argument("--every", type=float, default=4e-4, help="U between printed lines")
+    ap.add_argument("--out", type=Path, help="folder for the recorded series")
+    a = ap.parse_args(argv)
+    params = presets.preset().replace(numerics__relax="static")
+    first = continuation(params, "adaptive")
+    state = static_equilibrium(first.matrices, first.f_ext, first.block)
+    loop = first.loop
+    loop.start_from(state.u, state.normal)
+    while loop.t * loop.v_rod < a.u0:
+        loop.advance(1)
+    saved = {k: getattr(loop, k).copy() for k in STATE}
+    t0 = loop.t
+    f_n = params.loading.p_ext * params.geometry.L * params.geometry.W
+    threshold = slip_threshold(params.law, loop.v_rod)
+    print(f"state at U = {t0 * loop.v_rod:.6f} after {loop.steps} adaptive steps")
+    series = {}
+    for name in a.runs:
+        sim = first if name == "adaptive" else continuation(params, name)
+        lp = sim.loop
+        if sim is not first:
+            for k, value in saved.items():
+                getattr(lp, k)[...] = value
+            lp.t = t0
+            if name == "explicit":  # its work arrays as a step would leave them
+                lp.work[0][:] = lp.matrices.K @ lp.u
+                lp.work[1][:] = lp.matrices.C @ lp.v
+        rows, next_u, steps0 = [], a.u0, lp.steps
+        wall = time.perf_counter()
+        while lp.t * lp.v_rod < a.u1:
+            lp.advance(200 if name == "explicit" else 1)
+            u = lp.t * lp.v_rod
+            if u >= next_u:
+                slipping = (lp.speed > threshold) & (lp.normal > 0)
+                rows.append((u, slipping.mean(), lp.speed.max(), lp.rod_force.sum() / f_n))
+                next_u += RECORD_DU
+        rows = np.array(rows)
+        series[name] = rows
+        peak = int(np.argmax(rows[:, 3]))
+        print(f"{name:>12}: {time.perf_counter() - wall:7.1f} s, {lp.steps - steps0} steps, "
+              f"peak F_T/F_N {rows[peak, 3]:.4f} at U = {rows[peak, 0]:.5f}", flush=True)
+        if a.out is not None:
+            a.out.mkdir(parents=True, exist_ok=True)
+            np.save(a.out / f"{name}.npy", rows)
+    print("U       " + " | ".join(f"{n:>26}" for n in series))
+    for u in np.arange(a.u0, a.u1, a.every):
+        cells = []
+        for rows in series.values():
+            k = min(int(np.searchsorted(rows[:, 0], u)), len(rows) - 1)
+            cells.append(f"{rows[k, 1]:.3f} {rows[k, 2]:.2e} {rows[k, 3]:.4f}")
+        print(f"{u:.4f}  " + " | ".join(f"{c:>26}" for c in cells))
+
+
+if __name__ == "__main__":
+    main()
