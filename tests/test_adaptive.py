@@ -223,8 +223,8 @@ def test_the_interface_solve_gives_up_only_when_it_cannot_converge(coupling, con
 
 def test_a_rung_whose_interface_solve_failed_waits_longer_after_each_failure():
     """An interface solve that fails at rung 3 and above (forced): rung 3 is tried again
-    after ``RETRY_WAIT`` accepted steps, then after twice, four times as many; it is never
-    tried in between, and every accepted step is at rung 2."""
+    after ``RETRY_WAIT`` accepted steps, then after twice, four times as many, never in
+    between, and the loop stays at rung 2."""
     sim = Simulation(_adaptive(u_end=1e-3))
     loop = sim.loop
     state = static_equilibrium(sim.matrices, sim.f_ext, sim.block)

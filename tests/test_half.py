@@ -122,8 +122,8 @@ def test_half_static_state_is_the_whole_blocks_on_the_half():
 #: The interface solve's tolerance of the comparison (the default is 0.01, as a fraction of
 #: the step's error tolerance): the two runs' solutions differ by it, and at the default
 #: that flips a step choice of the controller within the first few hundred records (F_T
-#: 3e-3 apart before the first peak, mu_M 0.19 %); at 1e-7 the steps stay the same up to
-#: the bulk slip (F_T 2e-8 apart before it, mu_M 2e-8).
+#: 3e-3 apart before the first peak, mu_M 0.19 %); at 1e-7, with ``TIGHT_SPEED``, the steps
+#: stay the same up to shortly before the bulk slip (F_T/F_N 5e-11 apart, mu_M 1e-5).
 TIGHT_INTERFACE = 1e-7
 #: The interface solves' speed tolerance of these runs over v_rod (the default 1e-4 leaves
 #: the creeping nodes' speeds differing by ~1 % of the slip velocities' error estimate
