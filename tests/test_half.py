@@ -225,8 +225,9 @@ def test_half_push_gives_the_whole_blocks_interface(pushed):
 @pytest.mark.slow  # 20 s: the usual whole mesh takes 16,000 steps through its slip here
 def test_half_push_is_near_the_usual_whole_mesh():
     """Against the usual whole mesh (its cubes' diagonal breaks the mirror symmetry) the
-    half is off by the discretisation asymmetry only: measured mu_M 0.3580 against 0.3566
-    (+0.4 %), F_T/F_N within 2.5 % over the loading (1-2 % at this coarse mesh)."""
+    half is off by the discretisation asymmetry only: measured mu_M 0.3580 against 0.3565
+    (+0.4 %), F_T/F_N within 1.8 % over the loading (bound 4 %: 1-2 % at this coarse
+    mesh)."""
     half = Simulation(_params(True, u_end=U_END)).run(threads=1)
     full = Simulation(_params(False, u_end=U_END)).run(threads=1)
     mu, mu_ref = half.summary["mu_m_bulk"][0], full.summary["mu_m_bulk"][0]
