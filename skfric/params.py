@@ -279,8 +279,9 @@ class Numerics:
         ``"adaptive"``: the theta-method (0.52) in the elasticity and the damping, the
         interface solved to a tolerance every step, the step chosen by error estimates
         (:class:`skfric.stepping.adaptive.AdaptiveLoop`); it runs with ``relax="static"`` or
-        ``"speed"``. Measured: within 0.13 % of the explicit loop on a small block, 1.5 %
-        off on the default case (docs: "Performance").
+        ``"speed"``. Measured at ``H/10``: within 0.4 % of the explicit loop on the 0.5 x 0.5
+        and 1 x 1 blocks, about 1 % on the default case and 0.7 % on L = 4, W = 1 (docs:
+        "Performance").
     dt_factor : float or None
         Step of the implicit integrator as a multiple of the explicit stable step, in
         ``(1, MAX_DT_FACTOR]``; required with ``integrator="implicit"``, and only there.

@@ -77,7 +77,7 @@ GROW_BELOW = 0.2
 #: The friction coefficients' largest change per step over ``Numerics.tol`` (0.01 at the
 #: default tolerance 1e-3).
 MU_TOL_OVER_TOL = 10.0
-#: The slip velocities' largest local error estimate per step over ``Numerics.tol``, as a
+#: The slip velocities' largest second difference per step over ``Numerics.tol``, as a
 #: fraction of ``v_rod + |v|`` (0.01 at the default tolerance). Without it the steps of a
 #: precursor phase (64 explicit steps at ``H/10``) pass the displacement's error estimate
 #: while the creeping nodes' speeds ring step to step by ~0.2 ``v_rod`` around the
@@ -365,8 +365,8 @@ class AdaptiveLoop(ContactLoop):
     mu_tol : float
         Largest change of a node's friction coefficient in a step.
     speed_tol : float
-        Largest local error estimate of a bottom node's tangential velocity in a step, as a
-        fraction of ``v_rod`` plus the node's speed.
+        Largest second difference of a bottom node's tangential velocity over a step
+        (``|dv - dv_prev h / h_prev|``), as a fraction of ``v_rod`` plus the node's speed.
     max_sweeps : int
         Gauss-Seidel sweeps per interface solve (:func:`interface_gs`); a solve that needs
         more is a rejected step.
