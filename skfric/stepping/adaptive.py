@@ -49,6 +49,7 @@ Units: dimensionless, ``H = rho = E = 1``.
 from __future__ import annotations
 
 import math
+import os
 import time
 from collections import OrderedDict
 
@@ -96,6 +97,16 @@ RETRY_WAIT_MAX = 512
 #: Rod displacement per step at most this fraction of ``dx``: the interface is resolved in
 #: space as the rod moves, whatever the error estimate says.
 ROD_STEP_OVER_DX = 0.01
+#: The step systems kept at most, as a fraction of the memory available at the start.
+MEMORY_FRACTION = 0.5
+
+
+def available_memory() -> float:
+    """The memory the system has available now (bytes; 4 GB where it cannot tell)."""
+    try:
+        return float(os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"))
+    except (ValueError, OSError, AttributeError):
+        return 4e9
 
 
 def interface_last_order(block: BlockMesh) -> np.ndarray:
@@ -374,8 +385,11 @@ class AdaptiveLoop(ContactLoop):
         The interface solve converges when its velocities' last change moves no node by
         more than ``interface_tol * tol_length`` over the step and is below
         ``SPEED_TOL v_rod``.
-    memory_bytes : float
-        The rungs' systems kept at most (least recently used dropped first).
+    memory_bytes : float or None
+        The rungs' systems kept at most (least recently used dropped first); None:
+        ``MEMORY_FRACTION`` of the memory available when the loop is made (a rebuilt
+        system is bitwise the one dropped, so this sets only the time spent on set-ups:
+        at ``H/20`` a system is 1.2 GB and takes 10-30 s to build).
     fixed_dofs : ndarray or None
         DOFs held at zero displacement and velocity (a symmetry plane's normal component);
         ``u`` must be zero there at the start.
@@ -397,7 +411,7 @@ class AdaptiveLoop(ContactLoop):
     def __init__(self, matrices, f_ext, bottom_nodes, rod_dofs, law, dt, v_rod,
                  block: BlockMesh, tol_length: float, dt_max: float | None = None,
                  mu_tol: float = 0.01, speed_tol: float = 0.01, max_sweeps: int = 200,
-                 interface_tol: float = 0.01, memory_bytes: float = 4e9,
+                 interface_tol: float = 0.01, memory_bytes: float | None = None,
                  fixed_dofs: np.ndarray | None = None):
         super().__init__(matrices, f_ext, bottom_nodes, rod_dofs, law, dt, v_rod)
         self.fixed_dofs = np.zeros(0, np.int64) if fixed_dofs is None else np.asarray(
@@ -414,7 +428,8 @@ class AdaptiveLoop(ContactLoop):
         self.speed_tol = float(speed_tol)
         self.max_sweeps = int(max_sweeps)
         self.interface_tol = float(interface_tol)
-        self.memory_bytes = float(memory_bytes)
+        self.memory_bytes = float(available_memory() * MEMORY_FRACTION if memory_bytes is None
+                                  else memory_bytes)
         self._order = interface_last_order(block)
         self.b_dofs = (3 * self.bottom_nodes[:, None] + np.arange(3)).ravel()
         self._K_rod = sp.csr_matrix(matrices.K)[self.rod_dofs]
