@@ -13,7 +13,8 @@ from skfric import Simulation
 from skfric.record import COLUMN
 from skfric.simulation import SimulationError
 from skfric.stepping import adaptive
-from skfric.stepping.adaptive import AdaptiveLoop, StepSystem, interface_gs, interface_last_order
+from skfric.stepping.adaptive import (AdaptiveLoop, StepSystem, friction_slopes, interface_gs,
+                                      interface_last_order, interface_well_posed)
 from skfric.stepping.static import static_equilibrium
 
 from conftest import assert_resumes_bit_for_bit, small_params
@@ -219,6 +220,51 @@ def test_the_interface_solve_gives_up_only_when_it_cannot_converge(coupling, con
     else:
         assert adaptive.RATE_WINDOW < sweeps <= adaptive.RATE_WINDOW + 5
         assert sweeps_all == 200
+
+
+def test_friction_slopes_are_the_laws_own_on_each_branch():
+    """Through the slip kernel, ``d mu / d s`` is the velocity-weakening law's own slope on
+    each branch: ``mu_S / v_e`` (regularised static), ``-(mu_S - mu_K) / v_c`` (weakening),
+    0 (kinetic), and 0 at an open node. The branches are linear, so the difference
+    quotient is exact but for round-off over the relative step 1e-6 (~1e-10)."""
+    law = laws.VelocityWeakening(mu_s=0.38, mu_k=0.1, v_c=3.4e-4, v_e=5e-7)
+    trial = np.array([1e-7, 1e-4, 1e-3, 1e-4])  # trial speeds: static, weak, kinetic; open
+    a = 1e-6  # the normal impulse over the tangential stiffness
+    n_b = trial.size
+    s_t = np.full(n_b, 2.0)
+    v = np.zeros(3 * n_b)
+    p = np.zeros(3 * n_b)
+    p[0::3] = -trial * s_t  # the trial velocity is v - p / s_t
+    p[2::3] = a * s_t
+    closed = np.array([True, True, True, False])
+    state = law.initial_state(n_b)
+    slope = np.empty(n_b)
+    friction_slopes(1.0, v, p, s_t, law.slip, law.param_array(n_b), state, state.copy(),
+                    closed, slope)
+    expected = [0.38 / 5e-7, -(0.38 - 0.1) / 3.4e-4, 0.0, 0.0]
+    np.testing.assert_allclose(slope, expected, rtol=1e-8, atol=1e-6)
+
+
+@pytest.mark.parametrize("coupling, stiffness, well_posed", [
+    (0.0, 1.01, True), (0.0, 0.99, False),  # one node: S against N |mu'|
+    (0.5, 1.10, True), (0.5, 0.90, False),  # coupled: the soft mode S (1 - c)
+])
+def test_a_step_too_long_for_a_weakening_interface_is_not_well_posed(coupling, stiffness,
+                                                                     well_posed):
+    """Two nodes slipping along x on the weakening branch, ``N |mu'| = 1`` each, and
+    ``S = stiffness / (1 - c) [[1, c], [c, 1]]`` in each component: the tangent's softest
+    mode, the two moving together along x, is ``stiffness - 1``. With ``c = 0.5`` each
+    node's diagonal outweighs its own weakening (1.8 > 1 at ``stiffness = 0.9``), but the
+    pair does not: the test sees the coupling."""
+    scale = 1.0 / (1.0 - coupling)
+    S = np.kron(stiffness * scale * np.array([[1.0, coupling], [coupling, 1.0]]), np.eye(3))
+    speed = np.array([1e-4, 1e-4])
+    v = np.array([1e-4, 0.0, 0.0, 1e-4, 0.0, 0.0])
+    normal = 1e-3
+    p = np.array([0.0, 0.0, normal, 0.0, 0.0, normal])
+    mu = np.array([0.3, 0.3])
+    slope = np.full(2, -1.0 / normal)
+    assert interface_well_posed(S, v, p, speed, mu, slope) is well_posed
 
 
 def test_a_rung_whose_interface_solve_failed_waits_longer_after_each_failure():

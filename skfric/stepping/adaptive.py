@@ -256,6 +256,96 @@ def interface_gs(h, dt_law, u_b, free_b, S, s_t, slip, law_params, law_state, st
     return sweeps, converged
 
 
+@numba.njit(cache=True)
+def friction_slopes(dt_law, v, p, s_t, slip, law_params, law_state, state0, closed, slope):
+    """Each closed node's ``d mu / d s`` at the interface solve's solution (0 where it sticks
+    exactly or is open), by the law's own slip kernel.
+
+    The kernel is called at the node's trial speed ``w`` (:func:`interface_gs`) and at
+    ``w (1 + 1e-6)``, from the step's starting law state; the slope is the ratio of the
+    changes of ``mu`` and of the speed it returns. Every law has a kernel, so this needs no
+    derivative from the law; a state-variable law's slope includes its state's evolution
+    over the step. ``law_state`` is left as it was.
+
+    Parameters
+    ----------
+    dt_law : float
+        The step (time units).
+    v, p : ndarray, shape (3 n_bottom,)
+        The solution's velocities and impulses (:func:`interface_gs`).
+    s_t : ndarray, shape (n_bottom,)
+        The nodes' tangential stiffnesses used in the solve.
+    slip, law_params, law_state, state0
+        As for :func:`interface_gs`.
+    closed : ndarray of bool, shape (n_bottom,)
+    slope : ndarray, shape (n_bottom,)
+        Out: ``d mu / d s`` (per speed unit).
+    """
+    for b in range(s_t.size):
+        slope[b] = 0.0
+        ix = 3 * b
+        st = s_t[b]
+        wx = v[ix] - p[ix] / st
+        wy = v[ix + 1] - p[ix + 1] / st
+        w = np.sqrt(wx * wx + wy * wy)
+        if not closed[b] or w <= 0.0:
+            continue
+        a = max(p[ix + 2], 0.0) / st
+        kept = law_state[:, b].copy()
+        law_state[:, b] = state0[:, b]
+        s1, mu1 = slip(w, a, dt_law, law_params, b, law_state)
+        law_state[:, b] = state0[:, b]
+        s2, mu2 = slip(w * (1.0 + 1e-6), a, dt_law, law_params, b, law_state)
+        law_state[:, b] = kept
+        if s2 > s1:
+            slope[b] = (mu2 - mu1) / (s2 - s1)
+
+
+def interface_well_posed(S: np.ndarray, v: np.ndarray, p: np.ndarray, speed: np.ndarray,
+                         mu: np.ndarray, slope: np.ndarray) -> bool:
+    """Whether the step's interface problem is well posed at its solution: the tangent of
+    the impulses ``S (v - free) + friction(v)`` on the weakening nodes is positive definite.
+
+    On a node whose friction weakens with speed (``slope < 0``) the friction impulse
+    ``mu(s) N`` has the tangent ``N (mu'(s) e e^T + mu / s (1 - e e^T))`` (``e`` the slip
+    direction, ``N`` the normal impulse), whose slip-direction part is negative; the step's
+    problem has a unique solution near the last step's only while ``S``'s block on those
+    nodes, their other neighbours held, outweighs it. Where it does not, the step is too
+    long for the weakening interface: the Gauss-Seidel sweeps then stall near the solution
+    that smaller steps follow and end on another one, with a different slipping set
+    (measured on the default case at ``U = 0.028``: the tangent's smallest eigenvalue is
+    +4.0e-4 at ``h = 0.064`` and -7.5e-5 at ``h = 0.128``, where the sweeps left 97 slipping
+    nodes for 72). Holding the other nodes makes this a necessary condition: the test
+    catches a step too long, never rejects one that is not.
+
+    Parameters
+    ----------
+    S : ndarray, shape (3 n_bottom, 3 n_bottom)
+    v, p : ndarray, shape (3 n_bottom,)
+        The solution's velocities and impulses.
+    speed, mu, slope : ndarray, shape (n_bottom,)
+        Slip speed, friction coefficient and ``d mu / d s`` of each node.
+    """
+    weak = np.flatnonzero((slope < 0.0) & (speed > 0.0))
+    if weak.size == 0:
+        return True
+    dofs = (3 * weak[:, None] + np.arange(2)).ravel()
+    J = S[np.ix_(dofs, dofs)].copy()
+    vt = v.reshape(-1, 3)[weak, :2]
+    e = vt / np.linalg.norm(vt, axis=1)[:, None]
+    normal = p[3 * weak + 2]
+    along = np.einsum("ki,kj->kij", e, e)
+    block = normal[:, None, None] * (slope[weak, None, None] * along + (
+        mu[weak] / speed[weak])[:, None, None] * (np.eye(2) - along))
+    for k in range(weak.size):
+        J[2 * k:2 * k + 2, 2 * k:2 * k + 2] += block[k]
+    try:
+        np.linalg.cholesky(J)
+    except np.linalg.LinAlgError:
+        return False
+    return True
+
+
 class StepSystem:
     """The factorised step matrix of one step size and the bottom's Schur complement.
 
@@ -339,7 +429,8 @@ class StepSystem:
         b[self.held] = dv_held
         z, info = sla.lapack.dtbtrs(self.solver.factor, b[self.perm], uplo="L", trans="N")
         n_b = self.at.size
-        y = sla.solve_triangular(self.L_bb, z[-n_b:], lower=True, trans="T")
+        y = sla.solve_triangular(self.L_bb, z[-n_b:], lower=True, trans="T",
+                                 check_finite=False)
         dv_free_b = np.empty(n_b)
         dv_free_b[self.at] = y
         return z, dv_free_b
@@ -640,6 +731,11 @@ class AdaptiveLoop(ContactLoop):
             self.law.slip, self.law_params, self.law_state, self._state0, v_b, p_b, speed,
             mu, closed, self.max_sweeps, tol_v, sys_.h != self.dt)
         self.sweeps_last = sweeps
+        if converged and sys_.h != self.dt:
+            slope = np.empty(nb)
+            friction_slopes(h, v_b, p_b, sys_.s_t, self.law.slip, self.law_params,
+                            self.law_state, self._state0, closed, slope)
+            converged = interface_well_posed(sys_.S, v_b, p_b, speed, mu, slope)
         if not converged:
             self.law_state[:] = self._state0
             return (math.inf, math.inf), None
