@@ -24,10 +24,13 @@ displacement exceeds ``tol_length``, when the second difference of a bottom node
 velocity exceeds ``speed_tol`` of ``v_rod`` plus its speed (the creep of a precursor phase
 is otherwise resolved in displacement but rings in speed), when a node's friction
 coefficient changes by more than ``mu_tol`` (the interface's own scale: the precursors'
-slip weakens it), or when the interface solve did not converge; a rejection is never
-accepted silently, and the counts are kept. At the smallest step (the explicit stable step,
-which resolves everything the explicit loop resolves) the error estimates are not enforced,
-but the interface solve still is.
+slip weakens it), when the interface solve did not converge, or when the step's interface
+problem is not well posed at its solution (:func:`interface_well_posed`: a step too long for
+the weakening nodes, whose friction falls with speed faster than the step's stiffness
+holds them); a rejection is never accepted silently, and the counts are kept. At the
+smallest step (the explicit stable step, which resolves everything the explicit loop
+resolves) the error estimates and the well-posedness are not enforced, but the interface
+solve still is.
 
 The steps lie on a geometric ladder ``h_k = h_min 2^k``, so that a few factorisations of
 ``A`` serve a whole run: each rung's system (:class:`StepSystem`) is built once and kept while
@@ -492,7 +495,8 @@ class AdaptiveLoop(ContactLoop):
     rejected : int
         Rejected steps (error or interface solve) since the loop started.
     rejected_interface : int
-        Of them, those whose interface solve did not converge.
+        Of them, those whose interface solve did not converge or whose interface problem
+        was not well posed.
     setups : int
         Step systems built (factorisations).
     setup_s : float
@@ -541,6 +545,7 @@ class AdaptiveLoop(ContactLoop):
         self._state0 = self.law_state.copy()
         self.last_elapsed = 0.0
         self.sweeps_last = 0  # Gauss-Seidel sweeps of the last trial step
+        self.ill_posed = 0  # trial steps not well posed since the loop was made
 
     # ------------------------------------------------------------------ the ladder
     @property
@@ -635,8 +640,11 @@ class AdaptiveLoop(ContactLoop):
                                   "loop relaxes by relax='static' or 'speed'")
 
     def stats(self) -> dict:
-        """Rejections, factorisations and the ladder, for ``summary.json``."""
+        """Rejections, factorisations and the ladder, for ``summary.json``
+        (``rejected_ill_posed``, of the interface rejections those not well posed, counts
+        from the loop's making: a resumed run's from its resume)."""
         return {"rejected": self.rejected, "rejected_interface": self.rejected_interface,
+                "rejected_ill_posed": self.ill_posed,
                 "setups": self.setups, "setup_s": self.setup_s, "rungs": self.n_rungs,
                 "dt_min": self.dt, "dt_max": self.dt * LADDER_RATIO ** (self.n_rungs - 1),
                 "tol_length": self.tol_length, "mu_tol": self.mu_tol,
@@ -653,7 +661,7 @@ class AdaptiveLoop(ContactLoop):
             if trial is not None:
                 break
             ctl[2] += 1
-            if not np.isfinite(err_u):  # the interface solve did not converge
+            if not np.isfinite(err_u):  # the interface solve failed or was not well posed
                 ctl[3] += 1
                 down = 1
                 # bar this rung and those above it for a while, longer after each failure
@@ -736,6 +744,7 @@ class AdaptiveLoop(ContactLoop):
             friction_slopes(h, v_b, p_b, sys_.s_t, self.law.slip, self.law_params,
                             self.law_state, self._state0, closed, slope)
             converged = interface_well_posed(sys_.S, v_b, p_b, speed, mu, slope)
+            self.ill_posed += not converged
         if not converged:
             self.law_state[:] = self._state0
             return (math.inf, math.inf), None
