@@ -4,7 +4,10 @@ Usage (dimensionless units H = rho = E = 1)::
 
     python benchmarks/adaptive_vs_explicit.py --case default --u-end 0.07 --out RESULTS.json
     python benchmarks/adaptive_vs_explicit.py --case L1_W1_P0.004 L1_W1_P0.012 --u-end 0.06
-    python benchmarks/adaptive_vs_explicit.py --case default --tol 1e-3 5e-4 --skip-explicit
+    python benchmarks/adaptive_vs_explicit.py --case default --tol 1e-3 5e-4 --skip-explicit \\
+        --reference benchmarks/results/adaptive/default_side_by_side.jsonl
+    python benchmarks/adaptive_vs_explicit.py --show NEW.jsonl \\
+        --reference benchmarks/results/adaptive/*_side_by_side.jsonl
     python benchmarks/adaptive_vs_explicit.py --case small --u-end 0.03 --tol 2e-3 1e-3 5e-4
 
 Each case runs from the frictionless static state (``relax="static"``, the same start for
@@ -97,17 +100,45 @@ def main(argv=None) -> None:
     ap.add_argument("--dx", type=float, default=None,
                     help="cube side (default: the case's, else 0.1)")
     ap.add_argument("--skip-explicit", action="store_true",
-                    help="only the adaptive runs (no deviations shown)")
+                    help="only the adaptive runs (deviations from --reference, if given)")
+    ap.add_argument("--reference", nargs="+", type=Path, default=[],
+                    help="JSON lines files of earlier runs (--out): with --skip-explicit, "
+                         "their explicit record of the same case, dx and u_end is the "
+                         "reference")
     ap.add_argument("--out", type=Path, help="JSON lines file to append the records to")
     ap.add_argument("--runs", type=Path, help="folder for the run folders")
+    ap.add_argument("--show", nargs="+", type=Path, default=[],
+                    help="run nothing: print the adaptive records of these JSON lines files "
+                         "against --reference")
     a = ap.parse_args(argv)
+    earlier = _records(a.reference)
+    if a.show:
+        for record in _records(a.show):
+            if record["integrator"] == "adaptive":
+                print(compare(record, _reference(earlier, record["case"], record["dx"],
+                                                 record["u_end"])))
+        return
     for name in a.case:
         reference = None
-        if not a.skip_explicit:
+        if a.skip_explicit:
+            dx = a.dx if a.dx is not None else CASES[name].get("dx", 0.1)
+            reference = _reference(earlier, name, dx, a.u_end)
+        else:
             reference = run_case(name, "explicit", None, a.u_end, a.dx, a.runs)
             _emit(reference, None, a.out)
         for tol in a.tol:
             _emit(run_case(name, "adaptive", tol, a.u_end, a.dx, a.runs), reference, a.out)
+
+
+def _records(paths: list[Path]) -> list[dict]:
+    return [json.loads(line) for path in paths for line in open(path) if line.strip()]
+
+
+def _reference(records: list[dict], name: str, dx: float, u_end: float) -> dict | None:
+    """The last explicit record of the case at ``dx`` to ``u_end``, None if there is none."""
+    found = [r for r in records if r["integrator"] == "explicit" and r["case"] == name
+             and r["dx"] == dx and r["u_end"] == u_end]
+    return found[-1] if found else None
 
 
 def _emit(record: dict, reference: dict | None, out: Path | None) -> None:

@@ -1,23 +1,34 @@
 """The adaptive implicit contact loop (``integrator="adaptive"``).
 
-The theta-method in the elasticity and the damping (``THETA`` = 0.52), the contact and
-friction impulses ``p`` (force x step) solved on the exactly condensed interface, the rod
-held at its prescribed motion::
+The theta-method in the elasticity (``THETA`` = 0.52), backward Euler in the damping
+(``THETA_C`` = 1) and in the friction, the contact and friction impulses ``p`` (force x
+step) solved on the exactly condensed interface, the rod held at its prescribed motion::
 
     A (v^{n+1} - v^n) = h (f_ext - K (u^n + theta h v^n) - C v^n) + p,
-    A = M + theta h C + (theta h)^2 K,
+    A = M + theta_c h C + (theta h)^2 K,
     u^{n+1} = u^n + h ((1 - theta) v^n + theta v^{n+1})
 
 Why this scheme: with ``theta > 1/2`` it is A-stable (neither the elastic nor the viscous
-modes bound the step) and damps the stiffest modes by ``(1 - theta) / theta`` per step; it
-is exact for the steady creep of a block pushed at constant speed (``u`` linear in ``t``),
-so its error estimate vanishes while the interface sticks and the step grows by orders of
-magnitude there. Backward Euler (``theta = 1``) was tried first: its numerical damping
-wrongly stabilises growing modes with ``lambda h > 2``, and it put every bulk slip of a
-small block (1 x 1 x 1 at ``H/4``) 1.2-1.4 % too high in ``mu_M`` at the default tolerance
-(still 0.4 % with every step capped at 50 explicit steps); at ``theta = 0.52`` only modes
-with ``lambda h > 50`` are affected, and the same block's three bulk slips came within
-0.1 % of the explicit loop (``docs/performance.md``).
+modes bound the step); it is exact for the steady creep of a block pushed at constant speed
+(``u`` linear in ``t``), so its error estimate vanishes while the interface sticks and the
+step grows by orders of magnitude there. Backward Euler in the elasticity (``theta = 1``)
+was tried first: its numerical damping wrongly stabilises growing modes with
+``lambda h > 2``, and it put every bulk slip of a small block (1 x 1 x 1 at ``H/4``)
+1.2-1.4 % too high in ``mu_M`` at the default tolerance; at ``theta = 0.52`` only modes with
+``lambda h > 50`` are affected.
+
+The damping takes the friction's weight, 1, not the elasticity's: the friction is backward
+Euler (the regularised static branch ``mu_S v / v_e`` is too stiff for anything else), and a
+node slipping on the weakening branch is held, over a long step, by the damping against its
+friction's negative slope. With the damping at ``theta``, a mode whose weakening ``N |mu'|``
+the damping ``c`` outweighs (physically stable) is amplified per long step by
+``(1 - theta) c / (theta c - N |mu'|)``, which exceeds 1 in size once ``N |mu'| > (2 theta -
+1) c``, 4 % of ``c``: the creeping nodes of a precursor phase rang, and steps had to stay
+short to hold them. With both at 1 that factor is ``m / (m + h (c - N |mu'|))``, below 1
+exactly where the physics is stable. Measured (``docs/performance.md``): ``mu_M`` of
+L = 4, W = 1 went from -0.79 % to -0.35 % of the explicit loop's, with 7,385 steps instead
+of 13,800; the small block's three bulk slips from +0.31, +0.16, +0.26 % to -0.01, +0.08,
++0.05 % with 6,036 steps instead of 15,089.
 
 Steps are rejected, and taken again smaller, when the local error estimate of the
 displacement exceeds ``tol_length``, when the second difference of a bottom node's slip
@@ -41,10 +52,10 @@ substitution: the forward one gives the bottom's free velocities, the interface 
 with ``S`` (:func:`interface_gs`, every law's slip kernel), and the back substitution, with
 the bottom's velocities put into the trailing block, gives every other velocity.
 
-Energy: ``E = 1/2 v M v + 1/2 u K u`` changes by the works at ``(1 - theta) v^n + theta
-v^{n+1}`` minus the viscous dissipation minus the scheme's own
-``(theta - 1/2) (dv M dv + du K du)``, which the loop accumulates in ``energy[D_NUMERICAL]``;
-the budget closes to round-off.
+Energy: ``E = 1/2 v M v + 1/2 u K u`` changes by the works at ``v_bar = (1 - theta) v^n +
+theta v^{n+1}`` minus the viscous dissipation ``h v_bar C ((1 - theta_c) v^n + theta_c
+v^{n+1})`` minus the scheme's own ``(theta - 1/2) (dv M dv + du K du)``, which the loop
+accumulates in ``energy[D_NUMERICAL]``; the budget closes to round-off.
 
 Units: dimensionless, ``H = rho = E = 1``.
 """
@@ -71,6 +82,8 @@ from .implicit import _BandedCholesky
 #: decay, by ``(1 - theta) / theta`` per step at most (0.92); a growing mode is damped
 #: wrongly only where ``lambda h > 1 / (theta - 1/2)`` (50; backward Euler: 2).
 THETA = 0.52
+#: Weight of the step's end in the damping: backward Euler, as the friction (see above).
+THETA_C = 1.0
 
 #: Ratio of two neighbouring rungs of the step ladder.
 LADDER_RATIO = 2.0
@@ -357,7 +370,8 @@ class StepSystem:
     h : float
         Step (time units).
     theta : float
-        The weight of the step's end (:data:`THETA`): ``A = M + theta h C + (theta h)^2 K``.
+        The weight of the step's end in the elasticity (:data:`THETA`):
+        ``A = M + theta_c h C + (theta h)^2 K``.
     matrices : Matrices
     order : ndarray
         :func:`interface_last_order` of the block.
@@ -367,6 +381,8 @@ class StepSystem:
         DOFs whose velocity change the step prescribes (the rod's while it pushes, a
         symmetry plane's normal one): their rows and columns of ``A`` become the
         identity's, and their coupling to the others moves to the right-hand side.
+    theta_c : float or None
+        The weight of the step's end in the damping (:data:`THETA_C`); None: ``theta``.
 
     Attributes
     ----------
@@ -382,11 +398,12 @@ class StepSystem:
     """
 
     def __init__(self, h: float, theta: float, matrices: Matrices, order: np.ndarray,
-                 bottom_dofs: np.ndarray, held: np.ndarray):
+                 bottom_dofs: np.ndarray, held: np.ndarray, theta_c: float | None = None):
         t0 = time.perf_counter()
         self.h = float(h)
         th = theta * h
-        A = (sp.diags(matrices.mass) + th * matrices.C + (th * th) * matrices.K).tocsc()
+        thc = th if theta_c is None else theta_c * h
+        A = (sp.diags(matrices.mass) + thc * matrices.C + (th * th) * matrices.K).tocsc()
         n, n_b = A.shape[0], bottom_dofs.size
         self.held = np.asarray(held, dtype=np.int64)
         free = np.ones(n)
@@ -451,7 +468,7 @@ class StepSystem:
 
 
 class AdaptiveLoop(ContactLoop):
-    """The contact loop with the theta-method in ``K`` and ``C`` and error-controlled steps.
+    """The contact loop implicit in ``K`` and ``C``, with error-controlled steps.
 
     Parameters
     ----------
@@ -572,7 +589,7 @@ class AdaptiveLoop(ContactLoop):
         if sys_ is None:
             held = np.concatenate([self.fixed_dofs, self.rod_dofs if rod_on else []])
             sys_ = StepSystem(self.dt * LADDER_RATIO ** rung, THETA, self.matrices,
-                              self._order, self.b_dofs, held.astype(np.int64))
+                              self._order, self.b_dofs, held.astype(np.int64), THETA_C)
             self.setups += 1
             self.setup_s += sys_.setup_s
             self._systems[key] = sys_
@@ -648,7 +665,7 @@ class AdaptiveLoop(ContactLoop):
                 "setups": self.setups, "setup_s": self.setup_s, "rungs": self.n_rungs,
                 "dt_min": self.dt, "dt_max": self.dt * LADDER_RATIO ** (self.n_rungs - 1),
                 "tol_length": self.tol_length, "mu_tol": self.mu_tol,
-                "speed_tol": self.speed_tol, "theta": THETA}
+                "speed_tol": self.speed_tol, "theta": THETA, "theta_c": THETA_C}
 
     def _step(self, t: float, rod_on: bool) -> float:
         """One accepted step from time ``t``; its size, or 0 when none could be taken (the
@@ -801,7 +818,7 @@ class AdaptiveLoop(ContactLoop):
         en[W_CONTACT] += float(vb[:, 2] @ pb[:, 2])
         en[W_FRICTION] += float(vb[:, 0] @ pb[:, 0] + vb[:, 1] @ pb[:, 1])
         en[W_PRESSURE] += h * float(v_bar @ self.f_ext)
-        en[D_VISCOUS] += h * float(v_bar @ (self.matrices.C @ v_bar))
+        en[D_VISCOUS] += h * float(v_bar @ (self.matrices.C @ (self.v + (THETA_C - 1.0) * dv)))
         en[D_NUMERICAL] += (THETA - 0.5) * float(dv @ (self.matrices.mass * dv)
                                                  + du @ (self.matrices.K @ du))
         self._dv_prev[:] = dv
