@@ -60,7 +60,7 @@ def test_step_system_holds_the_exact_interface_schur_complement():
 
 def test_the_static_state_stays_at_rest_and_the_step_stays_at_the_top():
     """From the frictionless static state, rod free, nothing moves but by the interface
-    solve's tolerance (its velocities to ``interface_tol * tol_length / h``; measured 7e-10
+    solve's tolerance (its velocities to ``interface_tol * tol_length / h``; measured 2e-15
     after 20 steps, against 1.2e-6 allowed), so no step is rejected and the step stays at
     the ladder's top."""
     sim = Simulation(_adaptive())
@@ -85,8 +85,8 @@ def pushed():
 def test_energy_budget_closes_with_the_scheme_dissipation(pushed):
     """``E - E_0 = W_rod + W_pressure - D_viscous - D_friction - D_contact - D_numerical``
     at every record, ``E = 1/2 v M v + 1/2 u K u`` (backward Euler takes the works at
-    ``v^{n+1}``). Measured closure 1e-12 of the rod's work; dropping the numerical
-    dissipation fails by its size (a few % of it here)."""
+    ``v^{n+1}``). Measured closure 5e-14 of the rod's work; dropping the numerical
+    dissipation fails by its size (6e-4 of the rod's work here)."""
     sim, result = pushed
     s = result.series
     energy = s["discrete_energy"]
@@ -100,7 +100,7 @@ def test_energy_budget_closes_with_the_scheme_dissipation(pushed):
 
 def test_steps_grow_while_sticking_and_shrink_in_the_slips(pushed):
     """The recorded step spans orders of magnitude: above 500 explicit steps while the
-    block sticks (measured 920: the friction coefficients' change per step bounds it
+    block sticks (measured 922: the friction coefficients' change per step bounds it
     there), at least 100x smaller in the slips; the rejections and the set-ups are in the
     summary."""
     sim, result = pushed
@@ -121,10 +121,10 @@ def explicit_reference(pushed):
 
 def test_adaptive_matches_the_explicit_loop_on_a_small_block(pushed, explicit_reference):
     """Same block, same static start: the first peak of F_T/F_N within 0.5 % of the
-    explicit loop's (measured +0.3 %; the explicit loop itself moves by 0.1 % when its step
-    is halved) and its U within 2 %; the later peaks within 1.5 % (measured +0.2 and
-    +0.3 %; -0.1 to +0.9 % over tolerances from 1e-4 to 1e-3 before the slip velocities'
-    error estimate: a later cycle carries the whole history)."""
+    explicit loop's (measured -0.01 %; the explicit loop itself moves by 0.1 % when its step
+    is halved) and its U within 2 %; the later peaks within 1.5 % (measured +0.08 and
+    +0.05 %; -0.1 to +0.9 % over tolerances from 1e-4 to 1e-3 with an earlier scheme: a
+    later cycle carries the whole history)."""
     sim, result = pushed
     reference = explicit_reference
     mu, mu_ref = result.summary["mu_m"], reference.summary["mu_m"]
@@ -139,9 +139,10 @@ def test_the_creeping_interface_follows_the_explicit_loop_without_ringing(
         pushed, explicit_reference):
     """While the block is loaded towards its first peak (U from 0.1 to 0.95 of the peak's)
     the largest slip speed of each record is that of the explicit loop at the same U:
-    median deviation below 1e-3 v_rod (measured 2.4e-4). Without the slip velocities'
-    error estimate the steps there pass the displacement's and the creeping nodes' speeds
-    ring step to step: median deviation 0.1 v_rod."""
+    median deviation below 4e-4 v_rod (measured 2.0e-4). Without the slip velocities'
+    error estimate the steps there are longer: 5.6e-4 (and, with the damping at
+    ``theta = 0.52`` instead of backward Euler, the creeping nodes' speeds rang step to
+    step: 0.1 v_rod)."""
     sim, result = pushed
     s, r = result.series, explicit_reference.series
     u_peak = explicit_reference.summary["U_at_mu_m"][0]
@@ -149,7 +150,7 @@ def test_the_creeping_interface_follows_the_explicit_loop_without_ringing(
     expected = np.interp(s["U"][loading], r["U"], r["max_slip_speed"])
     deviation = np.abs(s["max_slip_speed"][loading] - expected)
     assert loading.sum() > 100
-    assert np.median(deviation) < 1e-3 * sim.params.loading.v_rod
+    assert np.median(deviation) < 4e-4 * sim.params.loading.v_rod
 
 
 def test_constant_friction_slides_at_its_coefficient():
