@@ -276,19 +276,22 @@ class Numerics:
         ``dt = dt_factor * dt_stable``. Its error depends on the case and the step (0.1 %
         at 300x on the default case, but 13 % at 300x on a 0.5 x 0.5 block, docs:
         "Performance"): check a result by halving ``dt_factor``.
-        ``"adaptive"``: the theta-method (0.52) in the elasticity and the damping, the
-        interface solved to a tolerance every step, the step chosen by error estimates
-        (:class:`skfric.stepping.adaptive.AdaptiveLoop`); it runs with ``relax="static"`` or
-        ``"speed"``. Measured at ``H/10``: within 0.4 % of the explicit loop on the 0.5 x 0.5
-        and 1 x 1 blocks, about 1 % on the default case and 0.7 % on L = 4, W = 1 (docs:
-        "Performance").
+        ``"adaptive"``: the theta-method (0.52) in the elasticity, backward Euler in the
+        damping and the friction, the interface solved to a tolerance every step, the step
+        chosen by error estimates (:class:`skfric.stepping.adaptive.AdaptiveLoop`); it runs
+        with ``relax="static"`` or ``"speed"``. Measured at ``H/10``: within 0.4 % of the
+        explicit loop in every bulk mu_M of the default case, L = 4 x W = 1, the 0.5 x 0.5
+        block and the 1 x 1 block at ``P_ext/E = 0.012``, but about 1 % low in the first
+        slip of the 1 x 1 block at 0.004 (docs: "Performance").
     dt_factor : float or None
         Step of the implicit integrator as a multiple of the explicit stable step, in
         ``(1, MAX_DT_FACTOR]``; required with ``integrator="implicit"``, and only there.
     tol : float
         Error tolerance of the adaptive integrator per step, in ``(0, 1)``: the local error
         of the displacement as a fraction of the displacement scale ``P_ext H / E``, and
-        ``10 tol`` for the change of a node's friction coefficient.
+        ``10 tol`` for the change of a node's friction coefficient and for the second
+        difference of a bottom node's slip velocity (as a fraction of ``V_rod`` plus its
+        speed).
     dt_max : float or None
         Largest step of the adaptive integrator (time units); None: the step that moves
         the rod ``dx / 100``.
