@@ -1,0 +1,58 @@
+"""The adaptive integrator against the explicit loop on the H/10 cases of its accuracy goal
+(slow: 10 s to 3 minutes each; run with ``-m slow``).
+
+The explicit references are the stored records of ``benchmarks/adaptive_vs_explicit.py``
+(``benchmarks/results/adaptive/``): the explicit loop is not rerun here. Each case runs
+from the frictionless static state at the default tolerance, one numba thread. The goals
+(every bulk slip): ``mu_M`` within 0.5 %, the ``U`` of its peak within 2 %, the smallest
+``F_T/F_N`` after the drop within 0.01. ``A_c/A_0`` is not asserted: it is a count of nodes
+and misses 0.02 on some slips (docs: "Performance", "The adaptive integrator").
+"""
+
+import json
+from pathlib import Path
+
+import pytest
+
+import skfric
+
+RESULTS = Path(__file__).resolve().parents[1] / "benchmarks" / "results" / "adaptive"
+
+#: case name of the records -> (block and pressure, U to run to, records file)
+CASES = {
+    "L0.5_W0.5_P0.006": (dict(L=0.5, W=0.5), 0.03, "L0.5_W0.5_P0.006_side_by_side.jsonl"),
+    "L1_W1_P0.012": (dict(W=1.0, p_ext=0.012), 0.06, "L1_W1_side_by_side.jsonl"),
+    "default": (dict(), 0.07, "default_explicit_to_0.07.jsonl"),
+    "L1_W1_P0.004": (dict(W=1.0, p_ext=0.004), 0.06, "L1_W1_side_by_side.jsonl"),
+}
+
+
+def _explicit_record(name: str, u_end: float, filename: str) -> dict:
+    for line in open(RESULTS / filename):
+        record = json.loads(line)
+        if (record["integrator"] == "explicit" and record["case"] == name
+                and record["u_end"] == u_end and record["dx"] == 0.1):
+            return record
+    raise LookupError(f"no explicit record of {name} to U = {u_end} in {filename}")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", [
+    "L0.5_W0.5_P0.006", "L1_W1_P0.012", "default",
+    # measured -0.96 % in the first slip at tol 1e-3 (-0.86 % at 5e-4, -1.03 % at 2.5e-4):
+    # the goal is not met there; strict, so that meeting it is noticed
+    pytest.param("L1_W1_P0.004", marks=pytest.mark.xfail(
+        strict=True, reason="first slip about 1 % low at every tolerance")),
+])
+def test_every_bulk_slip_is_within_the_goal_of_the_explicit_loop(name):
+    case, u_end, filename = CASES[name]
+    reference = _explicit_record(name, u_end, filename)["bulk"]
+    params = skfric.preset(**case, u_end=u_end).replace(
+        numerics__relax="static", numerics__integrator="adaptive")
+    summary = skfric.Simulation(params).run(threads=1).summary
+    bulk = [e for e in summary["events"] if e["bulk"]]
+    assert len(bulk) == len(reference)
+    for event, ref in zip(bulk, reference):
+        assert event["mu_m"] == pytest.approx(ref["mu_m"], rel=5e-3)
+        assert event["U_peak"] == pytest.approx(ref["U_peak"], rel=2e-2)
+        assert event["ratio_min"] == pytest.approx(ref["ratio_min"], abs=1e-2)
