@@ -85,8 +85,8 @@ def pushed():
 def test_energy_budget_closes_with_the_scheme_dissipation(pushed):
     """``E - E_0 = W_rod + W_pressure - D_viscous - D_friction - D_contact - D_numerical``
     at every record, ``E = 1/2 v M v + 1/2 u K u`` (backward Euler takes the works at
-    ``v^{n+1}``). Measured closure 5e-14 of the rod's work; dropping the numerical
-    dissipation fails by its size (6e-4 of the rod's work here)."""
+    ``v^{n+1}``). Measured closure 2e-13 of the rod's work; dropping the numerical
+    dissipation fails by its size (1.3e-4 of the rod's work here)."""
     sim, result = pushed
     s = result.series
     energy = s["discrete_energy"]
@@ -121,9 +121,9 @@ def explicit_reference(pushed):
 
 def test_adaptive_matches_the_explicit_loop_on_a_small_block(pushed, explicit_reference):
     """Same block, same static start: the first peak of F_T/F_N within 0.5 % of the
-    explicit loop's (measured -0.01 %; the explicit loop itself moves by 0.1 % when its step
-    is halved) and its U within 2 %; the later peaks within 1.5 % (measured +0.08 and
-    +0.05 %; -0.1 to +0.9 % over tolerances from 1e-4 to 1e-3 with an earlier scheme: a
+    explicit loop's (measured +0.14 %; the explicit loop itself moves by 0.1 % when its step
+    is halved) and its U within 2 %; the later peaks within 1.5 % (measured +0.14 and
+    +0.04 %; -0.1 to +0.9 % over tolerances from 1e-4 to 1e-3 with an earlier scheme: a
     later cycle carries the whole history)."""
     sim, result = pushed
     reference = explicit_reference
@@ -139,10 +139,10 @@ def test_the_creeping_interface_follows_the_explicit_loop_without_ringing(
         pushed, explicit_reference):
     """While the block is loaded towards its first peak (U from 0.1 to 0.95 of the peak's)
     the largest slip speed of each record is that of the explicit loop at the same U:
-    median deviation below 4e-4 v_rod (measured 2.0e-4). Without the slip velocities'
-    error estimate the steps there are longer: 5.6e-4 (and, with the damping at
-    ``theta = 0.52`` instead of backward Euler, the creeping nodes' speeds rang step to
-    step: 0.1 v_rod)."""
+    median deviation below 4e-4 v_rod (measured 1.8e-4). Without the slip velocities'
+    error estimate the steps there were longer: 5.6e-4 with an earlier scheme (and, with
+    the damping at ``theta = 0.52`` instead of backward Euler, the creeping nodes' speeds
+    rang step to step: 0.1 v_rod)."""
     sim, result = pushed
     s, r = result.series, explicit_reference.series
     u_peak = explicit_reference.summary["U_at_mu_m"][0]
@@ -175,13 +175,13 @@ def test_every_law_runs(name):
 
 
 def test_an_interface_solve_that_does_not_converge_is_never_accepted():
-    """With one Gauss-Seidel sweep and a tolerance no sweep that changes anything can meet,
-    no solve converges while the rod pushes: every step is rejected down to the smallest
-    one, and the run stops there with the reason."""
+    """With one Gauss-Seidel sweep (ten at the smallest step) and a tolerance no sweep can
+    meet, no solve converges while the rod pushes: every step is rejected down to the
+    smallest one, and the run stops there with the reason."""
     sim = Simulation(_adaptive(u_end=1e-3))
     sim.loop.max_sweeps = 1
-    sim.loop.interface_tol = 1e-300
-    with pytest.raises(SimulationError, match="did not converge in 1 sweeps at the smallest"):
+    sim.loop.interface_tol = -1.0
+    with pytest.raises(SimulationError, match="did not converge in 10 sweeps at the smallest"):
         sim.run(threads=1)
     assert sim.loop.rejected_interface == sim.loop.rejected >= sim.loop.n_rungs - 1
     assert sim.loop.steps == 0
@@ -274,6 +274,7 @@ def test_a_rung_whose_interface_solve_failed_waits_longer_after_each_failure():
     between, and the loop stays at rung 2."""
     sim = Simulation(_adaptive(u_end=1e-3))
     loop = sim.loop
+    loop.mu_error_tol = np.inf  # the damping's error would hold the loop below rung 2 here
     state = static_equilibrium(sim.matrices, sim.f_ext, sim.block)
     loop.start_from(state.u, state.normal)
     tried = []

@@ -94,6 +94,11 @@ GROW_BELOW = 0.2
 #: The friction coefficients' largest change per step over ``Numerics.tol`` (0.01 at the
 #: default tolerance 1e-3).
 MU_TOL_OVER_TOL = 10.0
+#: The friction coefficients' largest error from the damping's backward Euler in a step
+#: (:meth:`AdaptiveLoop._damping_error`) over ``Numerics.tol`` (3e-4 at the default 1e-3):
+#: a precursor's arrest was measured to turn on errors of ~1e-3 in the traction of the
+#: nodes ahead of its front.
+MU_ERROR_OVER_TOL = 0.3
 #: The slip velocities' largest second difference per step over ``Numerics.tol``, as a
 #: fraction of ``v_rod + |v|`` (0.01 at the default tolerance). Without it the steps of a
 #: precursor phase (64 explicit steps at ``H/10``) pass the displacement's error estimate
@@ -101,8 +106,16 @@ MU_TOL_OVER_TOL = 10.0
 #: regularised static friction's ``v_e``, and the slip area and ``mu_M`` follow the ringing.
 SPEED_TOL_OVER_TOL = 10.0
 #: The interface solve's velocities are converged to this fraction of ``v_rod`` (and to
-#: ``interface_tol`` of the displacement tolerance over the step).
-SPEED_TOL = 1e-4
+#: ``interface_tol`` of the displacement tolerance over the step). On the regularised static
+#: branch ``mu_S v / v_e`` a node's friction coefficient moves by ``mu_S / v_e`` per unit
+#: of speed: at 1e-4 (the earlier value, 1.5e-3 in ``mu``) the loop at the explicit step
+#: left the explicit loop's precursor burst (L = W = 1, P_ext 0.004, from its state at
+#: U = 0.0143: 71 slipping nodes against 77 after 7.9 time units), at 1e-6 it follows it
+#: (77, ``F_T/F_N`` within 1e-5).
+SPEED_TOL = 1e-6
+#: At the smallest step a failed interface solve stops the run: it may take this many times
+#: ``max_sweeps`` there.
+SMALLEST_STEP_SWEEPS = 10
 #: Sweeps over which :func:`interface_gs` measures its contraction before giving up.
 RATE_WINDOW = 10
 #: Accepted steps before a rung whose interface solve failed is tried again; doubled at
@@ -522,7 +535,8 @@ class AdaptiveLoop(ContactLoop):
 
     def __init__(self, matrices, f_ext, bottom_nodes, rod_dofs, law, dt, v_rod,
                  block: BlockMesh, tol_length: float, dt_max: float | None = None,
-                 mu_tol: float = 0.01, speed_tol: float = 0.01, max_sweeps: int = 200,
+                 mu_tol: float = 0.01, speed_tol: float = 0.01, mu_error_tol: float = 3e-4,
+                 max_sweeps: int = 200,
                  interface_tol: float = 0.01, memory_bytes: float | None = None,
                  fixed_dofs: np.ndarray | None = None):
         super().__init__(matrices, f_ext, bottom_nodes, rod_dofs, law, dt, v_rod)
@@ -538,6 +552,7 @@ class AdaptiveLoop(ContactLoop):
                                                  / math.log(LADDER_RATIO) + 1e-9)))
         self.mu_tol = float(mu_tol)
         self.speed_tol = float(speed_tol)
+        self.mu_error_tol = float(mu_error_tol)
         self.max_sweeps = int(max_sweeps)
         self.interface_tol = float(interface_tol)
         self.memory_bytes = float(available_memory() * MEMORY_FRACTION if memory_bytes is None
@@ -546,6 +561,7 @@ class AdaptiveLoop(ContactLoop):
         self.b_dofs = (3 * self.bottom_nodes[:, None] + np.arange(3)).ravel()
         self._K_rod = sp.csr_matrix(matrices.K)[self.rod_dofs]
         self._C_rod = sp.csr_matrix(matrices.C)[self.rod_dofs]
+        self._C_b = sp.csr_matrix(matrices.C)[self.b_dofs]
         self._systems: OrderedDict[tuple[int, bool], StepSystem] = OrderedDict()
         self.setups = 0
         self.setup_s = 0.0
@@ -665,7 +681,8 @@ class AdaptiveLoop(ContactLoop):
                 "setups": self.setups, "setup_s": self.setup_s, "rungs": self.n_rungs,
                 "dt_min": self.dt, "dt_max": self.dt * LADDER_RATIO ** (self.n_rungs - 1),
                 "tol_length": self.tol_length, "mu_tol": self.mu_tol,
-                "speed_tol": self.speed_tol, "theta": THETA, "theta_c": THETA_C}
+                "speed_tol": self.speed_tol, "mu_error_tol": self.mu_error_tol,
+                "theta": THETA, "theta_c": THETA_C}
 
     def _step(self, t: float, rod_on: bool) -> float:
         """One accepted step from time ``t``; its size, or 0 when none could be taken (the
@@ -693,7 +710,8 @@ class AdaptiveLoop(ContactLoop):
                 down = max(1, math.ceil(0.5 * math.log2(max(2.0 * err_u, 1.0))),
                            math.ceil(math.log2(max(2.0 * err_mu, 1.0))))
             if rung == 0:
-                self.failure = (f"the interface solve did not converge in {self.max_sweeps} "
+                sweeps = SMALLEST_STEP_SWEEPS * self.max_sweeps
+                self.failure = (f"the interface solve did not converge in {sweeps} "
                                 f"sweeps at the smallest step h = {sys_.h:.4g} (t = {t:.6g}); "
                                 "the explicit integrator runs without it")
                 return 0.0
@@ -754,10 +772,11 @@ class AdaptiveLoop(ContactLoop):
         sweeps, converged = interface_gs(
             th, h, u_pre[3 * self.bottom_nodes + 2], free_b, sys_.S, sys_.s_t,
             self.law.slip, self.law_params, self.law_state, self._state0, v_b, p_b, speed,
-            mu, closed, self.max_sweeps, tol_v, sys_.h != self.dt)
+            mu, closed, self.max_sweeps * (1 if sys_.h != self.dt else SMALLEST_STEP_SWEEPS),
+            tol_v, sys_.h != self.dt)
         self.sweeps_last = sweeps
+        slope = np.zeros(nb)
         if converged and sys_.h != self.dt:
-            slope = np.empty(nb)
             friction_slopes(h, v_b, p_b, sys_.s_t, self.law.slip, self.law_params,
                             self.law_state, self._state0, closed, slope)
             converged = interface_well_posed(sys_.S, v_b, p_b, speed, mu, slope)
@@ -782,10 +801,31 @@ class AdaptiveLoop(ContactLoop):
                              initial=0.0)) / self.speed_tol
         err_u = max(err_u, err_v)  # both grow as h^2
         err_mu = float(np.max(np.abs(mu - self._mu), initial=0.0)) / self.mu_tol
+        err_mu = max(err_mu, self._damping_error(dv, h, p_b[2::3], closed) / self.mu_error_tol)
         if not (err_u <= 1.0 and err_mu <= 1.0) and sys_.h != self.dt:
             self.law_state[:] = self._state0
             return (err_u, err_mu), None
         return (err_u, err_mu), (dv, rhs, dv_held, p_b, speed, mu, closed)
+
+    def _damping_error(self, dv: np.ndarray, h: float, normal_impulse: np.ndarray,
+                       closed: np.ndarray) -> float:
+        """The largest error of a closed bottom node's friction coefficient that the
+        damping's backward Euler makes in a step of velocity change ``dv``.
+
+        Its damping impulse less the trapezoid's, ``(THETA_C - 1/2) h C dv``, is a force the
+        node's friction must take up: against the normal impulse ``N h`` it is an error of
+        the traction that the node mobilises, in units of ``mu``. It vanishes while the
+        interface creeps steadily and is first order in ``h`` where it accelerates: before
+        a precursor bursts, where the error estimates of the displacement and the slip
+        speeds stay below their tolerances at steps that start the burst 1.5 time units
+        early (measured, L = W = 1, P_ext 0.004; ``docs/performance.md``).
+        """
+        cdv = (self._C_b @ dv).reshape(-1, 3)[:, :2]
+        force = (THETA_C - 0.5) * h * np.hypot(cdv[:, 0], cdv[:, 1])
+        # a node that carries a thousandth of the mean load cannot set the step alone
+        floor = 1e-3 * float(np.mean(normal_impulse[closed])) if closed.any() else 1.0
+        error = force / np.maximum(normal_impulse, floor)
+        return float(np.max(error[closed], initial=0.0))
 
     def _accept(self, sys_: StepSystem, dv, rhs, dv_held, p_b, speed, mu, closed,
                 rod_on: bool) -> None:

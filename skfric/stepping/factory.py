@@ -9,7 +9,7 @@ from ..mesh import BlockMesh
 from ..params import OPERATORS_OF, SimulationParams
 from .csr import CsrOperator
 from .explicit import ContactLoop
-from .adaptive import MU_TOL_OVER_TOL, SPEED_TOL_OVER_TOL, AdaptiveLoop
+from .adaptive import MU_ERROR_OVER_TOL, MU_TOL_OVER_TOL, SPEED_TOL_OVER_TOL, AdaptiveLoop
 from .implicit import ImplicitViscosityLoop
 from .stencil import StencilOperator, build_stencil
 
@@ -35,7 +35,8 @@ def make_loop(params: SimulationParams, block: BlockMesh, matrices: Matrices,
         An :class:`ImplicitViscosityLoop` for ``integrator="implicit"``, an
         :class:`~skfric.stepping.adaptive.AdaptiveLoop` for ``"adaptive"`` (its tolerances:
         ``tol`` times the displacement scale ``P_ext H / E``, ``MU_TOL_OVER_TOL tol`` for
-        the friction coefficients and ``SPEED_TOL_OVER_TOL tol`` for the slip velocities;
+        the friction coefficients' change per step, ``MU_ERROR_OVER_TOL tol`` for their
+        error from the damping and ``SPEED_TOL_OVER_TOL tol`` for the slip velocities;
         on a half block it holds the symmetry plane's ``u_x`` at zero,
         :attr:`skfric.mesh.BlockMesh.plane_dofs`).
 
@@ -55,7 +56,8 @@ def make_loop(params: SimulationParams, block: BlockMesh, matrices: Matrices,
         scale = params.loading.p_ext * params.geometry.H / params.material.E
         return AdaptiveLoop(*args, block=block, tol_length=num.tol * scale,
                             mu_tol=MU_TOL_OVER_TOL * num.tol,
-                            speed_tol=SPEED_TOL_OVER_TOL * num.tol, dt_max=num.dt_max,
+                            speed_tol=SPEED_TOL_OVER_TOL * num.tol,
+                            mu_error_tol=MU_ERROR_OVER_TOL * num.tol, dt_max=num.dt_max,
                             fixed_dofs=block.plane_dofs if block.half else None)
     return ContactLoop(*args, operator=StencilOperator(build_stencil(block, params.material))
                        if operator == "stencil" else CsrOperator(matrices))
