@@ -35,7 +35,10 @@ displacement exceeds ``tol_length``, when the second difference of a bottom node
 velocity exceeds ``speed_tol`` of ``v_rod`` plus its speed (the creep of a precursor phase
 is otherwise resolved in displacement but rings in speed), when a node's friction
 coefficient changes by more than ``mu_tol`` (the interface's own scale: the precursors'
-slip weakens it), when the interface solve did not converge, or when the step's interface
+slip weakens it), when the damping's backward Euler puts an error of more than
+``mu_error_tol`` into a closed node's friction coefficient
+(:meth:`AdaptiveLoop._damping_error`: it decides when a creeping slip front bursts, which
+the other estimates let through at long steps), when the interface solve did not converge, or when the step's interface
 problem is not well posed at its solution (:func:`interface_well_posed`: a step too long for
 the weakening nodes, whose friction falls with speed faster than the step's stiffness
 holds them); a rejection is never accepted silently, and the counts are kept. At the
@@ -801,16 +804,20 @@ class AdaptiveLoop(ContactLoop):
                              initial=0.0)) / self.speed_tol
         err_u = max(err_u, err_v)  # both grow as h^2
         err_mu = float(np.max(np.abs(mu - self._mu), initial=0.0)) / self.mu_tol
-        err_mu = max(err_mu, self._damping_error(dv, h, p_b[2::3], closed) / self.mu_error_tol)
+        # a node sliding on a branch of constant friction (the kinetic one) takes a force
+        # error up in its speed, not in its traction: the displacement's estimate covers it
+        holding = closed & ((speed == 0.0) | (slope != 0.0))
+        err_mu = max(err_mu, self._damping_error(dv, h, p_b[2::3], holding) / self.mu_error_tol)
         if not (err_u <= 1.0 and err_mu <= 1.0) and sys_.h != self.dt:
             self.law_state[:] = self._state0
             return (err_u, err_mu), None
         return (err_u, err_mu), (dv, rhs, dv_held, p_b, speed, mu, closed)
 
     def _damping_error(self, dv: np.ndarray, h: float, normal_impulse: np.ndarray,
-                       closed: np.ndarray) -> float:
-        """The largest error of a closed bottom node's friction coefficient that the
-        damping's backward Euler makes in a step of velocity change ``dv``.
+                       holding: np.ndarray) -> float:
+        """The largest error of the friction coefficient of a ``holding`` bottom node (closed,
+        its friction varying with its speed or sticking) that the damping's backward Euler
+        makes in a step of velocity change ``dv``.
 
         Its damping impulse less the trapezoid's, ``(THETA_C - 1/2) h C dv``, is a force the
         node's friction must take up: against the normal impulse ``N h`` it is an error of
@@ -823,9 +830,9 @@ class AdaptiveLoop(ContactLoop):
         cdv = (self._C_b @ dv).reshape(-1, 3)[:, :2]
         force = (THETA_C - 0.5) * h * np.hypot(cdv[:, 0], cdv[:, 1])
         # a node that carries a thousandth of the mean load cannot set the step alone
-        floor = 1e-3 * float(np.mean(normal_impulse[closed])) if closed.any() else 1.0
+        floor = 1e-3 * float(np.mean(normal_impulse[holding])) if holding.any() else 1.0
         error = force / np.maximum(normal_impulse, floor)
-        return float(np.max(error[closed], initial=0.0))
+        return float(np.max(error[holding], initial=0.0))
 
     def _accept(self, sys_: StepSystem, dv, rhs, dv_held, p_b, speed, mu, closed,
                 rod_on: bool) -> None:
