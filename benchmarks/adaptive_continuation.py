@@ -5,8 +5,9 @@ Usage (dimensionless units H = rho = E = 1)::
     python benchmarks/adaptive_continuation.py --u0 0.0255 --u1 0.0325 \\
         --runs adaptive tol5e-4 dtmax0.008 explicit --out OUT
 
-Runs the default case (``relax="static"``) with the adaptive integrator at the default
-tolerance up to ``U = --u0``, keeps that state (displacements, velocities, interface
+Runs the default case (or ``--L``, ``--W``, ``--p-ext``; ``relax="static"``) with the
+adaptive integrator at the default tolerance (``--source explicit``: the explicit loop) up
+to ``U = --u0``, keeps that state (displacements, velocities, interface
 forces, law state, time), and continues it to ``--u1`` with each of ``--runs``:
 ``adaptive`` (the same loop), ``tolX`` (a new adaptive loop at tolerance X), ``dtmaxX``
 (at the default tolerance with the step capped at X) and ``explicit`` (the explicit loop;
@@ -55,22 +56,27 @@ def main(argv=None) -> None:
     ap.add_argument("--runs", nargs="+", default=["adaptive", "explicit"])
     ap.add_argument("--every", type=float, default=4e-4, help="U between printed lines")
     ap.add_argument("--out", type=Path, help="folder for the recorded series")
+    ap.add_argument("--source", choices=("adaptive", "explicit"), default="adaptive",
+                    help="the integrator that makes the common state")
+    ap.add_argument("--L", type=float, default=1.0)
+    ap.add_argument("--W", type=float, default=2.0)
+    ap.add_argument("--p-ext", type=float, default=0.006)
     a = ap.parse_args(argv)
-    params = presets.preset().replace(numerics__relax="static")
-    first = continuation(params, "adaptive")
+    params = presets.preset(L=a.L, W=a.W, p_ext=a.p_ext).replace(numerics__relax="static")
+    first = continuation(params, a.source)
     state = static_equilibrium(first.matrices, first.f_ext, first.block)
     loop = first.loop
     loop.start_from(state.u, state.normal)
     while loop.t * loop.v_rod < a.u0:
-        loop.advance(1)
+        loop.advance(200 if a.source == "explicit" else 1)
     saved = {k: getattr(loop, k).copy() for k in STATE}
     t0 = loop.t
     f_n = params.loading.p_ext * params.geometry.L * params.geometry.W
     threshold = slip_threshold(params.law, loop.v_rod)
-    print(f"state at U = {t0 * loop.v_rod:.6f} after {loop.steps} adaptive steps")
+    print(f"state at U = {t0 * loop.v_rod:.6f} after {loop.steps} {a.source} steps")
     series = {}
     for name in a.runs:
-        sim = first if name == "adaptive" else continuation(params, name)
+        sim = first if name == a.source else continuation(params, name)
         lp = sim.loop
         if sim is not first:
             for k, value in saved.items():
