@@ -565,6 +565,9 @@ class AdaptiveLoop(ContactLoop):
         self._K_rod = sp.csr_matrix(matrices.K)[self.rod_dofs]
         self._C_rod = sp.csr_matrix(matrices.C)[self.rod_dofs]
         self._C_b = sp.csr_matrix(matrices.C)[self.b_dofs]
+        # each bottom node's share of the top load (force): the scale of its normal force
+        load = -float(np.sum(self.f_ext[2::3]))
+        self._nominal_normal = load * block.bottom_area / np.sum(block.bottom_area)
         self._systems: OrderedDict[tuple[int, bool], StepSystem] = OrderedDict()
         self.setups = 0
         self.setup_s = 0.0
@@ -807,17 +810,18 @@ class AdaptiveLoop(ContactLoop):
         # a node sliding on a branch of constant friction (the kinetic one) takes a force
         # error up in its speed, not in its traction: the displacement's estimate covers it
         holding = closed & ((speed == 0.0) | (slope != 0.0))
-        err_mu = max(err_mu, self._damping_error(dv, h, p_b[2::3], holding) / self.mu_error_tol)
+        err_mu = max(err_mu, self._damping_error(dv, h, p_b[2::3], holding, moving[B])
+                     / self.mu_error_tol)
         if not (err_u <= 1.0 and err_mu <= 1.0) and sys_.h != self.dt:
             self.law_state[:] = self._state0
             return (err_u, err_mu), None
         return (err_u, err_mu), (dv, rhs, dv_held, p_b, speed, mu, closed)
 
     def _damping_error(self, dv: np.ndarray, h: float, normal_impulse: np.ndarray,
-                       holding: np.ndarray) -> float:
+                       holding: np.ndarray, free_b: np.ndarray) -> float:
         """The largest error of the friction coefficient of a ``holding`` bottom node (closed,
         its friction varying with its speed or sticking) that the damping's backward Euler
-        makes in a step of velocity change ``dv``.
+        makes in a step of velocity change ``dv`` (``free_b``: the bottom DOFs not held).
 
         Its damping impulse less the trapezoid's, ``(THETA_C - 1/2) h C dv``, is a force the
         node's friction must take up: against the normal impulse ``N h`` it is an error of
@@ -827,11 +831,11 @@ class AdaptiveLoop(ContactLoop):
         speeds stay below their tolerances at steps that start the burst 1.5 time units
         early (measured, L = W = 1, P_ext 0.004; ``docs/performance.md``).
         """
-        cdv = (self._C_b @ dv).reshape(-1, 3)[:, :2]
+        # a held DOF (a symmetry plane's u_x) takes its force up in its reaction
+        cdv = np.where(free_b, self._C_b @ dv, 0.0).reshape(-1, 3)[:, :2]
         force = (THETA_C - 0.5) * h * np.hypot(cdv[:, 0], cdv[:, 1])
-        # a node that carries a thousandth of the mean load cannot set the step alone
-        floor = 1e-3 * float(np.mean(normal_impulse[holding])) if holding.any() else 1.0
-        error = force / np.maximum(normal_impulse, floor)
+        # a node that carries a thousandth of its share of the load cannot set the step
+        error = force / np.maximum(normal_impulse, 1e-3 * h * self._nominal_normal)
         return float(np.max(error[holding], initial=0.0))
 
     def _accept(self, sys_: StepSystem, dv, rhs, dv_held, p_b, speed, mu, closed,
