@@ -268,6 +268,39 @@ def test_a_step_too_long_for_a_weakening_interface_is_not_well_posed(coupling, s
     assert interface_well_posed(S, v, p, speed, mu, slope) is well_posed
 
 
+def test_the_damping_error_is_backward_eulers_force_against_the_normal_force():
+    """The damping's error in a node's friction coefficient, ``(1/2) h |(C dv)_t| / (N h)``:
+    zero for a rigid slide of the whole block (``C`` has the rigid motions in its null
+    space, so a block sliding steadily or accelerating as one costs nothing), and for a
+    velocity change of one bottom node's x DOF its own damping force (column ``x`` of
+    ``C`` at its x and y rows) over its normal impulse ``N h``: the same at any ``h`` for
+    a given ``dv`` (in a step ``dv`` grows with ``h``, so the error is first order)."""
+    sim = Simulation(_adaptive(u_end=1e-3))
+    loop = sim.loop
+    nb = loop.bottom_nodes.size
+    holding = np.ones(nb, dtype=bool)
+    free_b = np.ones(3 * nb, dtype=bool)
+    normal = 0.004 * np.ones(nb)  # a force per node, the impulse N h below
+    slide = np.zeros(loop.u.size)
+    slide[0::3] = 1e-6
+    for h in (0.01, 1.0):
+        assert loop._damping_error(slide, h, normal * h, holding, free_b) < 1e-12
+    b = nb // 2
+    i = 3 * loop.bottom_nodes[b]
+    dv = np.zeros(loop.u.size)
+    dv[i] = 1e-6
+    holding[:] = False
+    holding[b] = True
+    C = sim.matrices.C.tocsr()
+    force = np.hypot(C[i, i], C[i + 1, i]) * 1e-6
+    errors = [loop._damping_error(dv, h, normal * h, holding, free_b) for h in (0.01, 0.02)]
+    assert errors[0] == pytest.approx(0.5 * force / 0.004, rel=1e-12)
+    assert errors[1] == pytest.approx(errors[0], rel=1e-12)
+    held = free_b.copy()
+    held[3 * b] = False  # the node's x DOF held (a symmetry plane): its force is a reaction
+    assert loop._damping_error(dv, 0.01, normal * 0.01, holding, held) < errors[0]
+
+
 def test_a_rung_whose_interface_solve_failed_waits_longer_after_each_failure():
     """An interface solve that fails at rung 3 and above (forced): rung 3 is tried again
     after ``RETRY_WAIT`` accepted steps, then after twice, four times as many, never in

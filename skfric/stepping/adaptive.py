@@ -38,8 +38,8 @@ coefficient changes by more than ``mu_tol`` (the interface's own scale: the prec
 slip weakens it), when the damping's backward Euler puts an error of more than
 ``mu_error_tol`` into a closed node's friction coefficient
 (:meth:`AdaptiveLoop._damping_error`: it decides when a creeping slip front bursts, which
-the other estimates let through at long steps), when the interface solve did not converge, or when the step's interface
-problem is not well posed at its solution (:func:`interface_well_posed`: a step too long for
+the other estimates let through at long steps), when the interface solve did not
+converge, or when the step's interface problem is not well posed at its solution (:func:`interface_well_posed`: a step too long for
 the weakening nodes, whose friction falls with speed faster than the step's stiffness
 holds them); a rejection is never accepted silently, and the counts are kept. At the
 smallest step (the explicit stable step, which resolves everything the explicit loop
