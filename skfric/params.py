@@ -279,7 +279,7 @@ class Numerics:
         ``"adaptive"``: the theta-method (0.52) in the elasticity, backward Euler in the
         damping and the friction, the interface solved to a tolerance every step, the step
         chosen by error estimates (:class:`skfric.stepping.adaptive.AdaptiveLoop`); it runs
-        with ``relax="static"`` or ``"speed"``. Measured at ``H/10``: within 0.42 % of
+        with ``relax="static"`` or ``"speed"``. Measured at ``H/10``: within 0.44 % of
         the explicit loop in every bulk mu_M of the 1 x 1 block at ``P_ext/E = 0.004``
         and 0.012, the 0.5 x 0.5 block and the small block, but 1.2 % high in the default
         case's second slip (docs: "Performance").

@@ -85,8 +85,8 @@ def pushed():
 def test_energy_budget_closes_with_the_scheme_dissipation(pushed):
     """``E - E_0 = W_rod + W_pressure - D_viscous - D_friction - D_contact - D_numerical``
     at every record, ``E = 1/2 v M v + 1/2 u K u`` (backward Euler takes the works at
-    ``v^{n+1}``). Measured closure 2e-13 of the rod's work; dropping the numerical
-    dissipation fails by its size (1.3e-4 of the rod's work here)."""
+    ``v^{n+1}``). Measured closure 1e-13 of the rod's work; dropping the numerical
+    dissipation fails by its size (6e-4 of the rod's work here)."""
     sim, result = pushed
     s = result.series
     energy = s["discrete_energy"]
@@ -121,9 +121,9 @@ def explicit_reference(pushed):
 
 def test_adaptive_matches_the_explicit_loop_on_a_small_block(pushed, explicit_reference):
     """Same block, same static start: the first peak of F_T/F_N within 0.5 % of the
-    explicit loop's (measured +0.14 %; the explicit loop itself moves by 0.1 % when its step
-    is halved) and its U within 2 %; the later peaks within 1.5 % (measured +0.14 and
-    +0.04 %; -0.1 to +0.9 % over tolerances from 1e-4 to 1e-3 with an earlier scheme: a
+    explicit loop's (measured +0.17 %; the explicit loop itself moves by 0.1 % when its step
+    is halved) and its U within 2 %; the later peaks within 1.5 % (measured +0.19 and
+    -0.03 %; -0.1 to +0.9 % over tolerances from 1e-4 to 1e-3 with an earlier scheme: a
     later cycle carries the whole history)."""
     sim, result = pushed
     reference = explicit_reference
