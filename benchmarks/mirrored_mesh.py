@@ -8,7 +8,7 @@ Usage (dimensionless units H = rho = E = 1)::
 The whole mesh of :func:`skfric.mesh.build_mesh` is not mirror-symmetric about ``x = W/2``
 (the six tetrahedra of its cubes share one diagonal), so a half block (``--half``) stands
 for :func:`skfric.symmetry.mirrored_mesh`, not for it: this runs that whole mesh
-(``--mesh mirrored``, assembled directly; the explicit loop with its CSR operator), the
+(``--mesh mirrored``, assembled directly; the explicit loop there with its CSR operator), the
 half block (``--mesh half``, adaptive only) or the usual mesh (``--mesh usual``), from the
 static start to ``--u-end``, and writes mu_M, the U of the peaks, A_c/A_0, the steps and
 the wall time as JSON.
@@ -36,9 +36,9 @@ def main(argv=None) -> None:
     a = ap.parse_args(argv)
     numerics = dict(numerics__integrator=a.integrator, numerics__relax="static",
                     numerics__half=a.mesh == "half")
-    if a.integrator == "explicit":
-        numerics["numerics__operator"] = "csr"  # the stencil assumes the usual cubes
     if a.mesh == "mirrored":
+        if a.integrator == "explicit":
+            numerics["numerics__operator"] = "csr"  # the stencil assumes the usual cubes
         simulation.build_mesh = lambda geometry, loading, half=False: mirrored_mesh(
             geometry, loading)
         simulation.assemble = assemble_direct

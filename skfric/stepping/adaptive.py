@@ -39,12 +39,12 @@ slip weakens it), when the damping's backward Euler puts an error of more than
 ``mu_error_tol`` into a closed node's friction coefficient
 (:meth:`AdaptiveLoop._damping_error`: it decides when a creeping slip front bursts, which
 the other estimates let through at long steps), when the interface solve did not
-converge, or when the step's interface problem is not well posed at its solution (:func:`interface_well_posed`: a step too long for
-the weakening nodes, whose friction falls with speed faster than the step's stiffness
-holds them); a rejection is never accepted silently, and the counts are kept. At the
-smallest step (the explicit stable step, which resolves everything the explicit loop
-resolves) the error estimates and the well-posedness are not enforced, but the interface
-solve still is.
+converge, or when the step's interface problem is not well posed at its solution
+(:func:`interface_well_posed`: a step too long for the weakening nodes, whose friction
+falls with speed faster than the step's stiffness holds them); a rejection is never
+accepted silently, and the counts are kept. At the smallest step (the explicit stable step,
+which resolves everything the explicit loop resolves) the error estimates and the
+well-posedness are not enforced, but the interface solve still is.
 
 The steps lie on a geometric ladder ``h_k = h_min 2^k``, so that a few factorisations of
 ``A`` serve a whole run: each rung's system (:class:`StepSystem`) is built once and kept while
@@ -562,9 +562,10 @@ class AdaptiveLoop(ContactLoop):
                                   else memory_bytes)
         self._order = interface_last_order(block)
         self.b_dofs = (3 * self.bottom_nodes[:, None] + np.arange(3)).ravel()
+        C = sp.csr_matrix(matrices.C)
         self._K_rod = sp.csr_matrix(matrices.K)[self.rod_dofs]
-        self._C_rod = sp.csr_matrix(matrices.C)[self.rod_dofs]
-        self._C_b = sp.csr_matrix(matrices.C)[self.b_dofs]
+        self._C_rod = C[self.rod_dofs]
+        self._C_b = C[self.b_dofs]
         # each bottom node's share of the top load (force): the scale of its normal force
         load = -float(np.sum(self.f_ext[2::3]))
         self._nominal_normal = load * block.bottom_area / np.sum(block.bottom_area)
@@ -775,14 +776,15 @@ class AdaptiveLoop(ContactLoop):
         # is below SPEED_TOL v_rod (the laws' rate dependence: the paper's regularised static
         # friction reaches mu_S at 0.025 v_rod)
         tol_v = min(self.interface_tol * self.tol_length / th, SPEED_TOL * self.v_rod)
+        smallest = sys_.h == self.dt  # the explicit step: nothing but the solve is enforced
         sweeps, converged = interface_gs(
             th, h, u_pre[3 * self.bottom_nodes + 2], free_b, sys_.S, sys_.s_t,
             self.law.slip, self.law_params, self.law_state, self._state0, v_b, p_b, speed,
-            mu, closed, self.max_sweeps * (1 if sys_.h != self.dt else SMALLEST_STEP_SWEEPS),
-            tol_v, sys_.h != self.dt)
+            mu, closed, self.max_sweeps * (SMALLEST_STEP_SWEEPS if smallest else 1),
+            tol_v, not smallest)
         self.sweeps_last = sweeps
         slope = np.zeros(nb)
-        if converged and sys_.h != self.dt:
+        if converged and not smallest:
             friction_slopes(h, v_b, p_b, sys_.s_t, self.law.slip, self.law_params,
                             self.law_state, self._state0, closed, slope)
             converged = interface_well_posed(sys_.S, v_b, p_b, speed, mu, slope)
@@ -812,7 +814,7 @@ class AdaptiveLoop(ContactLoop):
         holding = closed & ((speed == 0.0) | (slope != 0.0))
         err_mu = max(err_mu, self._damping_error(dv, h, p_b[2::3], holding, moving[B])
                      / self.mu_error_tol)
-        if not (err_u <= 1.0 and err_mu <= 1.0) and sys_.h != self.dt:
+        if not (err_u <= 1.0 and err_mu <= 1.0) and not smallest:
             self.law_state[:] = self._state0
             return (err_u, err_mu), None
         return (err_u, err_mu), (dv, rhs, dv_held, p_b, speed, mu, closed)
