@@ -20,9 +20,7 @@ import argparse
 import json
 import time
 
-import skfric.simulation as simulation
 from skfric import Simulation
-from skfric.assembly import assemble_direct
 from skfric.presets import preset
 from skfric.symmetry import mirrored_mesh
 
@@ -36,14 +34,14 @@ def main(argv=None) -> None:
     a = ap.parse_args(argv)
     numerics = dict(numerics__integrator=a.integrator, numerics__relax="static",
                     numerics__half=a.mesh == "half")
+    block = None
+    params = preset(u_end=a.u_end).replace(**numerics)
     if a.mesh == "mirrored":
-        if a.integrator == "explicit":
-            numerics["numerics__operator"] = "csr"  # the stencil assumes the usual cubes
-        simulation.build_mesh = lambda geometry, loading, half=False: mirrored_mesh(
-            geometry, loading)
-        simulation.assemble = assemble_direct
+        if a.integrator == "explicit":  # the stencil assumes the usual cubes
+            params = params.replace(numerics__operator="csr")
+        block = mirrored_mesh(params.geometry, params.loading)
     wall = time.perf_counter()
-    summary = Simulation(preset(u_end=a.u_end).replace(**numerics)).run(threads=1).summary
+    summary = Simulation(params, block=block).run(threads=1).summary
     figures = {k: summary[k] for k in ("mu_m", "U_at_mu_m", "A_c_over_A0", "steps",
                                        "n_dofs", "integrator_stats")}
     figures.update(mesh=a.mesh, integrator=a.integrator, u_end=a.u_end,

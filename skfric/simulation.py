@@ -11,8 +11,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .assembly import assemble
-from .mesh import build_mesh, pressure_load
+from .assembly import assemble, assemble_direct
+from .mesh import BlockMesh, build_mesh, pressure_load
 from .params import OPERATORS_OF, SimulationParams
 from .progress import Progress
 from . import checkpoint, events
@@ -43,21 +43,35 @@ class Simulation:
     Parameters
     ----------
     params : SimulationParams
+    block : BlockMesh, optional
+        A mesh of ``params.geometry`` made elsewhere (for example
+        :func:`skfric.symmetry.mirrored_mesh`), assembled element by element because its
+        cubes need not all be alike; by default :func:`skfric.mesh.build_mesh`'s. A
+        checkpoint of such a run resumes only with the same mesh passed again.
 
     Raises
     ------
     ValueError
-        When ``params.numerics.dt`` exceeds the stability limit of the mesh.
+        When ``params.numerics.dt`` exceeds the stability limit of the mesh, or when a
+        ``block`` is given to the explicit integrator's stencil operator (it assumes the
+        usual cubes).
     """
 
-    def __init__(self, params: SimulationParams):
+    def __init__(self, params: SimulationParams, block: BlockMesh | None = None):
         num = params.numerics
         if num.operator is None:  # record the operator that runs: the integrator's own
             params = params.replace(numerics__operator=OPERATORS_OF[num.integrator][0])
+        if block is not None and params.numerics.operator == "stencil":
+            raise ValueError("operator = 'stencil' assumes the usual mesh of build_mesh; "
+                             "with a block given, use operator = 'csr'")
         self.params = params
         t0 = time.perf_counter()
-        self.block = build_mesh(params.geometry, params.loading, half=num.half)
-        self.matrices = assemble(self.block, params.material)
+        if block is None:
+            self.block = build_mesh(params.geometry, params.loading, half=num.half)
+            self.matrices = assemble(self.block, params.material)
+        else:
+            self.block = block
+            self.matrices = assemble_direct(block, params.material)
         self.assembly_s = time.perf_counter() - t0
         self.dt_stable = whole_stable_dt(self.matrices, self.block)  # the whole block's
         self.dt = self._time_step()

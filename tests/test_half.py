@@ -16,9 +16,7 @@ import sys
 import numpy as np
 import pytest
 
-import skfric.simulation as simulation_module
 from skfric import Simulation
-from skfric.assembly import assemble_direct
 from skfric.cli.run_folder import default_out
 from skfric.mesh import build_mesh
 from skfric.params import Geometry, Loading, Numerics
@@ -38,14 +36,9 @@ def _params(half, **kwargs):
     return small_params(half=half, **kwargs)
 
 
-def _mirrored_simulation(params, monkeypatch):
-    """A whole-block simulation on the mirror-symmetric mesh (assembled directly: its
-    cubes are not all alike)."""
-    with monkeypatch.context() as m:
-        m.setattr(simulation_module, "build_mesh",
-                  lambda geometry, loading, half=False: mirrored_mesh(geometry, loading))
-        m.setattr(simulation_module, "assemble", assemble_direct)
-        return Simulation(params)
+def _mirrored_simulation(params):
+    """A whole-block simulation on the mirror-symmetric mesh."""
+    return Simulation(params, block=mirrored_mesh(params.geometry, params.loading))
 
 
 def _node_of(block_from, block_to):
@@ -142,7 +135,7 @@ def pushed():
     runs = []
     for half in (True, False):
         params = _params(half, u_end=U_END).replace(snapshot_u=SNAPSHOTS)
-        sim = (Simulation(params) if half else _mirrored_simulation(params, monkeypatch))
+        sim = (Simulation(params) if half else _mirrored_simulation(params))
         sim.loop.interface_tol = TIGHT_INTERFACE
         sim.loop.max_sweeps = 100_000
         runs.append((sim, sim.run(threads=1)))
@@ -323,3 +316,11 @@ def test_half_resume_is_bit_for_bit(tmp_path):
     """A half block resumed from a checkpoint gives the bits of the run without a break
     (the whole block's energies at the start, doubled, are in the checkpoint's stage)."""
     assert_resumes_bit_for_bit(_params(True, u_end=4e-3), 2e-3, tmp_path)
+
+
+def test_a_given_mesh_is_refused_by_the_stencil_operator():
+    """The explicit loop's stencil assumes build_mesh's cubes: a mesh made elsewhere needs
+    the CSR operator."""
+    params = small_params(**BLOCK, integrator="explicit", operator="stencil")
+    with pytest.raises(ValueError, match="operator = 'stencil'.*operator = 'csr'"):
+        Simulation(params, block=mirrored_mesh(params.geometry, params.loading))

@@ -32,7 +32,7 @@ of 13,800; the small block's three bulk slips from +0.31, +0.16, +0.26 % to -0.0
 
 Steps are rejected, and taken again smaller, when the local error estimate of the
 displacement exceeds ``tol_length``, when the second difference of a bottom node's slip
-velocity exceeds ``speed_tol`` of ``v_rod`` plus its speed (the creep of a precursor phase
+velocity exceeds ``speed_tol`` of its speed plus ``0.1 v_rod`` (the creep of a precursor phase
 is otherwise resolved in displacement but rings in speed), when a node's friction
 coefficient changes by more than ``mu_tol`` (the interface's own scale: the precursors'
 slip weakens it), when the damping's backward Euler puts an error of more than
@@ -103,11 +103,18 @@ MU_TOL_OVER_TOL = 10.0
 #: nodes ahead of its front.
 MU_ERROR_OVER_TOL = 0.3
 #: The slip velocities' largest second difference per step over ``Numerics.tol``, as a
-#: fraction of ``v_rod + |v|`` (0.01 at the default tolerance). Without it the steps of a
+#: fraction of ``|v| + SPEED_FLOOR_OVER_V_ROD v_rod`` (0.01 at the default tolerance). Without it the steps of a
 #: precursor phase (64 explicit steps at ``H/10``) pass the displacement's error estimate
 #: while the creeping nodes' speeds ring step to step by ~0.2 ``v_rod`` around the
 #: regularised static friction's ``v_e``, and the slip area and ``mu_M`` follow the ringing.
 SPEED_TOL_OVER_TOL = 10.0
+#: The slip velocities' second difference is measured against ``|v|`` plus this fraction of
+#: ``v_rod``. Between two precursor bursts the slip front creeps at ~0.06 ``v_rod``: with the
+#: earlier floor of 1 ``v_rod`` its nodes' speeds were controlled to ~20 % per step, each
+#: burst came ~0.25 time units early, and the one that runs away in the explicit loop was
+#: arrested (the default case from the explicit loop's state at U = 0.0557: mu_M +2.0 %, and
+#: +1.6 % at a quarter of the tolerance; with 0.1: -0.01 %, 5,191 steps instead of 4,165).
+SPEED_FLOOR_OVER_V_ROD = 0.1
 #: The interface solve's velocities are converged to this fraction of ``v_rod`` (and to
 #: ``interface_tol`` of the displacement tolerance over the step). On the regularised static
 #: branch ``mu_S v / v_e`` a node's friction coefficient moves by ``mu_S / v_e`` per unit
@@ -804,7 +811,7 @@ class AdaptiveLoop(ContactLoop):
         # where a step resolves them, the oscillation's size where a lightly damped mode
         # rings (the theta-method maps it to a factor ~ -(1 - theta) / theta per step)
         jerk_t = jerk[B].reshape(nb, 3)[:, :2]
-        speed_scale = self.v_rod + np.hypot(v_b[0::3], v_b[1::3])
+        speed_scale = SPEED_FLOOR_OVER_V_ROD * self.v_rod + np.hypot(v_b[0::3], v_b[1::3])
         err_v = float(np.max(np.hypot(jerk_t[:, 0], jerk_t[:, 1]) / speed_scale,
                              initial=0.0)) / self.speed_tol
         err_u = max(err_u, err_v)  # both grow as h^2
