@@ -1,5 +1,5 @@
 """The adaptive integrator against the explicit loop on the H/10 cases of its accuracy goal
-(slow: 30 s to 11 minutes each on a loaded machine; run with ``-m slow``).
+(slow: 40 s to 25 minutes each on a loaded machine; run with ``-m slow``).
 
 The explicit references are the stored records of ``benchmarks/adaptive_vs_explicit.py``
 (``benchmarks/results/adaptive/``): the explicit loop is not rerun here. Each case runs
@@ -37,13 +37,7 @@ def _explicit_record(name: str, u_end: float, filename: str) -> dict:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", [
-    "L0.5_W0.5_P0.006", "L1_W1_P0.012", "L1_W1_P0.004",
-    # measured -0.01 % and +1.23 % at tol 1e-3: the second slip misses the goal (one more
-    # precursor burst before the runaway); strict, so that meeting it is noticed
-    pytest.param("default", marks=pytest.mark.xfail(
-        strict=True, reason="second slip 1.2 % high")),
-])
+@pytest.mark.parametrize("name", ["L0.5_W0.5_P0.006", "L1_W1_P0.012", "L1_W1_P0.004", "default"])
 def test_every_bulk_slip_is_within_the_goal_of_the_explicit_loop(name):
     case, u_end, filename = CASES[name]
     reference = _explicit_record(name, u_end, filename)["bulk"]
