@@ -279,10 +279,10 @@ class Numerics:
         ``"adaptive"``: the theta-method (0.52) in the elasticity, backward Euler in the
         damping and the friction, the interface solved to a tolerance every step, the step
         chosen by error estimates (:class:`skfric.stepping.adaptive.AdaptiveLoop`); it runs
-        with ``relax="static"`` or ``"speed"``. Measured at ``H/10``: within 0.44 % of
-        the explicit loop in every bulk mu_M of the 1 x 1 block at ``P_ext/E = 0.004``
-        and 0.012, the 0.5 x 0.5 block and the small block, but 1.2 % high in the default
-        case's second slip (docs: "Performance").
+        with ``relax="static"`` or ``"speed"``. Measured at ``H/10``: within 0.45 % of
+        the explicit loop in every bulk mu_M of the default case, the 1 x 1 block at
+        ``P_ext/E = 0.004`` and 0.012, the 0.5 x 0.5 block and the small block, but 1.5 %
+        low in the second slip on the mirror-symmetric mesh (docs: "Performance").
     dt_factor : float or None
         Step of the implicit integrator as a multiple of the explicit stable step, in
         ``(1, MAX_DT_FACTOR]``; required with ``integrator="implicit"``, and only there.
