@@ -15,6 +15,7 @@ from pathlib import Path
 import pytest
 
 import skfric
+from skfric.stepping.static import static_equilibrium
 
 RESULTS = Path(__file__).resolve().parents[1] / "benchmarks" / "results" / "adaptive"
 
@@ -50,3 +51,32 @@ def test_every_bulk_slip_is_within_the_goal_of_the_explicit_loop(name):
         assert event["mu_m"] == pytest.approx(ref["mu_m"], rel=5e-3)
         assert event["U_peak"] == pytest.approx(ref["U_peak"], rel=2e-2)
         assert event["ratio_min"] == pytest.approx(ref["ratio_min"], abs=1e-2)
+
+
+@pytest.mark.slow
+def test_the_default_cases_critical_burst_runs_away_from_the_explicit_state():
+    """From the explicit loop's state at U = 0.0557 (made here, ~3 minutes), the adaptive loop
+    goes through the default case's last precursor bursts before its second slip. Every burst
+    must come at the right time for the critical one to run away where the explicit loop's
+    does: with the slip speeds' floor at ``V_rod`` (before ``SPEED_FLOOR_OVER_V_ROD``) each
+    came ~0.25 time units early, the critical one was arrested and mu_M came 2.0 % high."""
+    params = skfric.preset(u_end=0.0602).replace(numerics__relax="static")
+    explicit = skfric.Simulation(params)
+    state = static_equilibrium(explicit.matrices, explicit.f_ext, explicit.block)
+    source = explicit.loop
+    source.start_from(state.u, state.normal)
+    while source.t * source.v_rod < 0.0557:
+        source.advance(2000)
+    loop = skfric.Simulation(params.replace(numerics__integrator="adaptive")).loop
+    loop.start_from(source.u, source.normal)
+    loop.v[:] = source.v
+    loop.rod_u0[:] = source.rod_u0
+    loop.t = source.t
+    peak = (0.0, 0.0)
+    while loop.t * loop.v_rod < 0.0602:
+        assert loop.advance_for(0.5)
+        ratio = float(loop.rod_force.sum() / loop.normal.sum())
+        peak = max(peak, (ratio, loop.t * loop.v_rod))
+    second = _explicit_record("default", 0.07, "default_explicit_to_0.07.jsonl")["bulk"][1]
+    assert peak[0] == pytest.approx(second["mu_m"], rel=5e-3)
+    assert peak[1] == pytest.approx(second["U_peak"], rel=2e-2)

@@ -32,8 +32,8 @@ of 13,800; the small block's three bulk slips from +0.31, +0.16, +0.26 % to -0.0
 
 Steps are rejected, and taken again smaller, when the local error estimate of the
 displacement exceeds ``tol_length``, when the second difference of a bottom node's slip
-velocity exceeds ``speed_tol`` of its speed plus ``0.1 v_rod`` (the creep of a precursor phase
-is otherwise resolved in displacement but rings in speed), when a node's friction
+velocity exceeds ``speed_tol`` of its speed plus ``0.1 v_rod`` (the creep of a precursor
+phase is otherwise resolved in displacement but rings in speed), when a node's friction
 coefficient changes by more than ``mu_tol`` (the interface's own scale: the precursors'
 slip weakens it), when the damping's backward Euler puts an error of more than
 ``mu_error_tol`` into a closed node's friction coefficient
@@ -103,10 +103,11 @@ MU_TOL_OVER_TOL = 10.0
 #: nodes ahead of its front.
 MU_ERROR_OVER_TOL = 0.3
 #: The slip velocities' largest second difference per step over ``Numerics.tol``, as a
-#: fraction of ``|v| + SPEED_FLOOR_OVER_V_ROD v_rod`` (0.01 at the default tolerance). Without it the steps of a
-#: precursor phase (64 explicit steps at ``H/10``) pass the displacement's error estimate
-#: while the creeping nodes' speeds ring step to step by ~0.2 ``v_rod`` around the
-#: regularised static friction's ``v_e``, and the slip area and ``mu_M`` follow the ringing.
+#: fraction of ``|v| + SPEED_FLOOR_OVER_V_ROD v_rod`` (0.01 at the default tolerance).
+#: Without it the steps of a precursor phase (64 explicit steps at ``H/10``) pass the
+#: displacement's error estimate while the creeping nodes' speeds ring step to step by
+#: ~0.2 ``v_rod`` around the regularised static friction's ``v_e``, and the slip area and
+#: ``mu_M`` follow the ringing.
 SPEED_TOL_OVER_TOL = 10.0
 #: The slip velocities' second difference is measured against ``|v|`` plus this fraction of
 #: ``v_rod``. Between two precursor bursts the slip front creeps at ~0.06 ``v_rod``: with the
