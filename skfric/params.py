@@ -281,7 +281,7 @@ class Numerics:
         chosen by error estimates (:class:`skfric.stepping.adaptive.AdaptiveLoop`); it runs
         with ``relax="static"`` or ``"speed"``. Measured at ``H/10``: within 0.45 % of
         the explicit loop in every bulk mu_M of the default case, the 1 x 1 block at
-        ``P_ext/E = 0.004`` and 0.012, the 0.5 x 0.5 block and the small block, but 1.5 %
+        ``P_ext/E = 0.004`` and 0.012, the 4 x 1, the 0.5 x 0.5 and the small block, but 1.5 %
         low in the second slip on the mirror-symmetric mesh (docs: "Performance").
     dt_factor : float or None
         Step of the implicit integrator as a multiple of the explicit stable step, in
