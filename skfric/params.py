@@ -290,8 +290,8 @@ class Numerics:
         Error tolerance of the adaptive integrator per step, in ``(0, 1)``: the local error
         of the displacement as a fraction of the displacement scale ``P_ext H / E``, and
         ``10 tol`` for the change of a node's friction coefficient and for the second
-        difference of a bottom node's slip velocity (as a fraction of ``V_rod`` plus its
-        speed), ``0.3 tol`` for the error that the damping's backward Euler makes in a
+        difference of a bottom node's slip velocity (as a fraction of ``0.1 V_rod`` plus
+        its speed), ``0.3 tol`` for the error that the damping's backward Euler makes in a
         node's friction coefficient.
     dt_max : float or None
         Largest step of the adaptive integrator (time units); None: the step that moves

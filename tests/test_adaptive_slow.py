@@ -58,8 +58,9 @@ def test_the_default_cases_critical_burst_runs_away_from_the_explicit_state():
     """From the explicit loop's state at U = 0.0557 (made here; 10 minutes in all, loaded),
     the adaptive loop goes through the default case's last precursor bursts before its second
     slip. Every burst must come at the right time for the critical one to run away where the
-    explicit loop's does: with the slip speeds' floor at ``V_rod`` (before ``SPEED_FLOOR_OVER_V_ROD``) each
-    came ~0.25 time units early, the critical one was arrested and mu_M came 2.0 % high."""
+    explicit loop's does: with the slip speeds' floor at ``V_rod`` (before
+    ``SPEED_FLOOR_OVER_V_ROD``) each came ~0.25 time units early, the critical one was
+    arrested and mu_M came 2.0 % high."""
     params = skfric.preset(u_end=0.0602).replace(numerics__relax="static")
     explicit = skfric.Simulation(params)
     state = static_equilibrium(explicit.matrices, explicit.f_ext, explicit.block)
