@@ -11,7 +11,11 @@ to ``U = --u0``, keeps that state (displacements, velocities, interface
 forces, law state, time), and continues it to ``--u1`` with each of ``--runs``:
 ``adaptive`` (the same loop), ``tolX`` (a new adaptive loop at tolerance X), ``dtmaxX``
 (at the default tolerance with the step capped at X) and ``explicit`` (the explicit loop;
-its velocity is taken as the state's). Every ``2e-5`` of U each continuation records U,
+its velocity is taken as the state's; ``explicitX``: at ``X`` times the stable step, the
+default 0.9). ``--mesh mirrored`` runs them all on the mirror-symmetric whole mesh
+(:func:`skfric.symmetry.mirrored_mesh`, the explicit loop with its CSR operator).
+``--state FILE.npz`` keeps the common state: made and written when the file does not
+exist, read (and the source run skipped) when it does. Every ``2e-5`` of U each continuation records U,
 the slip area (fraction of bottom nodes in contact and faster than the recorder's slip
 threshold), the largest slip speed and F_T/F_N. Prints, per continuation, its wall time,
 its steps and the peak of F_T/F_N with its U, and, every ``--every`` of U, one line with
@@ -30,23 +34,31 @@ import numpy as np
 from skfric import presets
 from skfric.simulation import Simulation, slip_threshold
 from skfric.stepping.static import static_equilibrium
+from skfric.symmetry import mirrored_mesh
 
 STATE = ("u", "v", "rod_u0", "normal", "traction", "speed", "law_state")
 RECORD_DU = 2e-5
 
 
-def continuation(params, name: str):
-    """The simulation that continues the state as ``name`` says."""
-    if name == "explicit":
-        return Simulation(params)
+def continuation(params, name: str, mesh: str):
+    """The simulation that continues the state as ``name`` says, on the ``mesh``."""
+    block = None
+    if mesh == "mirrored":
+        block = mirrored_mesh(params.geometry, params.loading)
+    if name.startswith("explicit"):
+        numerics = {"numerics__safety": float(name[8:])} if name != "explicit" else {}
+        if block is not None:  # the stencil operator assumes the usual cubes
+            numerics["numerics__operator"] = "csr"
+        return Simulation(params.replace(**numerics), block=block)
     numerics = {"numerics__integrator": "adaptive"}
     if name.startswith("tol"):
         numerics["numerics__tol"] = float(name[3:])
     elif name.startswith("dtmax"):
         numerics["numerics__dt_max"] = float(name[5:])
     elif name != "adaptive":
-        raise SystemExit(f"--runs: {name!r} is not adaptive, tolX, dtmaxX or explicit")
-    return Simulation(params.replace(**numerics))
+        raise SystemExit(f"--runs: {name!r} is not adaptive, tolX, dtmaxX, explicit or "
+                         "explicitX")
+    return Simulation(params.replace(**numerics), block=block)
 
 
 def main(argv=None) -> None:
@@ -61,34 +73,48 @@ def main(argv=None) -> None:
     ap.add_argument("--L", type=float, default=1.0)
     ap.add_argument("--W", type=float, default=2.0)
     ap.add_argument("--p-ext", type=float, default=0.006)
+    ap.add_argument("--mesh", choices=("usual", "mirrored"), default="usual",
+                    help="the whole mesh: the usual one or the mirror-symmetric one")
+    ap.add_argument("--state", type=Path, help="npz file of the common state (read or made)")
     a = ap.parse_args(argv)
     params = presets.preset(L=a.L, W=a.W, p_ext=a.p_ext).replace(numerics__relax="static")
-    first = continuation(params, a.source)
-    state = static_equilibrium(first.matrices, first.f_ext, first.block)
-    loop = first.loop
-    loop.start_from(state.u, state.normal)
-    while loop.t * loop.v_rod < a.u0:
-        loop.advance(200 if a.source == "explicit" else 1)
-    saved = {k: getattr(loop, k).copy() for k in STATE}
-    t0 = loop.t
+    first = None
+    if a.state is not None and a.state.exists():
+        with np.load(a.state) as data:
+            saved = {k: data[k] for k in STATE}
+            t0 = float(data["t"])
+        print(f"state at U = {t0 * params.loading.v_rod:.6f} read from {a.state}")
+    else:
+        first = continuation(params, a.source, a.mesh)
+        loop = first.loop
+        state = static_equilibrium(first.matrices, first.f_ext, first.block)
+        loop.start_from(state.u, state.normal)
+        while loop.t * loop.v_rod < a.u0:
+            loop.advance(200 if a.source.startswith("explicit") else 1)
+        saved = {k: getattr(loop, k).copy() for k in STATE}
+        t0 = loop.t
+        print(f"state at U = {t0 * loop.v_rod:.6f} after {loop.steps} {a.source} steps",
+              flush=True)
+        if a.state is not None:
+            np.savez(a.state, t=t0, **saved)
     f_n = params.loading.p_ext * params.geometry.L * params.geometry.W
-    threshold = slip_threshold(params.law, loop.v_rod)
-    print(f"state at U = {t0 * loop.v_rod:.6f} after {loop.steps} {a.source} steps")
+    threshold = slip_threshold(params.law, params.loading.v_rod)
     series = {}
     for name in a.runs:
-        sim = first if name == a.source else continuation(params, name)
+        fresh = first is None or name != a.source
+        sim = continuation(params, name, a.mesh) if fresh else first
         lp = sim.loop
-        if sim is not first:
+        if fresh:
             for k, value in saved.items():
                 getattr(lp, k)[...] = value
             lp.t = t0
-            if name == "explicit":  # its work arrays as a step would leave them
+            if name.startswith("explicit"):  # its work arrays as a step would leave them
                 lp.work[0][:] = lp.matrices.K @ lp.u
                 lp.work[1][:] = lp.matrices.C @ lp.v
         rows, next_u, steps0 = [], a.u0, lp.steps
         wall = time.perf_counter()
         while lp.t * lp.v_rod < a.u1:
-            lp.advance(200 if name == "explicit" else 1)
+            lp.advance(200 if name.startswith("explicit") else 1)
             u = lp.t * lp.v_rod
             if u >= next_u:
                 slipping = (lp.speed > threshold) & (lp.normal > 0)
