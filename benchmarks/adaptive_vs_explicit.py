@@ -9,6 +9,8 @@ Usage (dimensionless units H = rho = E = 1)::
     python benchmarks/adaptive_vs_explicit.py --show NEW.jsonl \\
         --reference benchmarks/results/adaptive/*_side_by_side.jsonl
     python benchmarks/adaptive_vs_explicit.py --case small --u-end 0.03 --tol 2e-3 1e-3 5e-4
+    python benchmarks/adaptive_vs_explicit.py --case small --u-end 0.03 --tol \
+        --explicit-safety 0.45 --skip-explicit --reference RESULTS.jsonl
 
 Each case runs from the frictionless static state (``relax="static"``, the same start for
 both integrators) with one numba thread, explicit first, then the adaptive integrator at
@@ -18,6 +20,9 @@ machine. For every bulk slip event the table gives ``mu_M``, the ``U`` of its pe
 from the explicit one; the last columns are wall time and steps. ``--out`` appends one JSON
 record per run (with each run's summary entries) to a file, so an interrupted campaign keeps
 what it finished; ``--runs DIR`` keeps the run folders (to resume or plot them).
+``--explicit-safety S`` adds explicit runs at ``S`` times the stable step (the reference
+runs at the default 0.9), compared with the reference like the adaptive runs: how much the
+reference itself moves with its step.
 """
 
 from __future__ import annotations
@@ -49,8 +54,9 @@ def bulk_events(summary: dict) -> list[dict]:
 
 
 def run_case(name: str, integrator: str, tol: float | None, u_end: float,
-             dx: float | None, runs: Path | None) -> dict:
-    """One run; its figures as a JSON-ready record."""
+             dx: float | None, runs: Path | None, safety: float | None = None) -> dict:
+    """One run; its figures as a JSON-ready record (``safety``: the explicit step as a
+    fraction of the stable one, None for the default)."""
     case = dict(CASES[name])
     dx = case.pop("dx", 0.1) if dx is None else dx
     rod_side = case.pop("rod_side", None)
@@ -59,22 +65,26 @@ def run_case(name: str, integrator: str, tol: float | None, u_end: float,
         geometry__dx=dx, loading__rod_side=rod_side, numerics__relax="static")
     if integrator == "adaptive":
         params = params.replace(numerics__integrator="adaptive", numerics__tol=tol)
+    if safety is not None:
+        params = params.replace(numerics__safety=safety)
     dx = params.geometry.dx
-    out = None if runs is None else runs / f"{name}_dx{dx:g}_{integrator}{tol or ''}"
+    label = f"{integrator}{tol or ''}" + ("" if safety is None else f"_safety{safety:g}")
+    out = None if runs is None else runs / f"{name}_dx{dx:g}_{label}"
     t0 = time.perf_counter()
     result = skfric.Simulation(params).run(out=out, threads=1)
     s = result.summary
     return {"case": name, "dx": dx, "u_end": u_end, "integrator": integrator, "tol": tol,
             "wall_s": time.perf_counter() - t0, "steps": s["steps"],
             "bulk": bulk_events(s), "integrator_stats": s["integrator_stats"],
-            "status": s["status"]}
+            "status": s["status"], "safety": params.numerics.safety}
 
 
 def compare(record: dict, reference: dict | None) -> str:
     """One line of the table per bulk event, deviations against ``reference``."""
     lines = []
+    setting = record["tol"] or _safety_label(record)
     for k, ev in enumerate(record["bulk"]):
-        text = (f"{record['case']:>18} {record['integrator']:>9} {record['tol'] or '':>7} "
+        text = (f"{record['case']:>18} {record['integrator']:>9} {setting:>7} "
                 f"#{k + 1}  mu_M {ev['mu_m']:.4f}  U {ev['U_peak']:.5f}  "
                 f"A_c/A0 {ev['area_c']:.3f}  min {ev['ratio_min']:.4f}")
         if reference is not None and k < len(reference["bulk"]):
@@ -85,7 +95,7 @@ def compare(record: dict, reference: dict | None) -> str:
                      f"  d min {ev['ratio_min'] - ref['ratio_min']:+.4f}")
         lines.append(text)
     speed = "" if reference is None else f"  ({reference['wall_s'] / record['wall_s']:.1f}x)"
-    lines.append(f"{record['case']:>18} {record['integrator']:>9} {record['tol'] or '':>7} "
+    lines.append(f"{record['case']:>18} {record['integrator']:>9} {setting:>7} "
                  f"wall {record['wall_s']:.1f} s{speed}, {record['steps']} steps, "
                  f"{len(record['bulk'])} bulk events")
     return "\n".join(lines)
@@ -94,8 +104,11 @@ def compare(record: dict, reference: dict | None) -> str:
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--case", nargs="+", default=["default"], choices=sorted(CASES))
-    ap.add_argument("--tol", nargs="+", type=float,
+    ap.add_argument("--tol", nargs="*", type=float,
                     default=[skfric.Numerics().tol], help="adaptive tolerances")
+    ap.add_argument("--explicit-safety", nargs="*", type=float, default=[],
+                    help="explicit runs at these fractions of the stable step, compared "
+                         "with the reference")
     ap.add_argument("--u-end", type=float, default=0.07)
     ap.add_argument("--dx", type=float, default=None,
                     help="cube side (default: the case's, else 0.1)")
@@ -114,7 +127,7 @@ def main(argv=None) -> None:
     earlier = _records(a.reference)
     if a.show:
         for record in _records(a.show):
-            if record["integrator"] == "adaptive":
+            if record["integrator"] == "adaptive" or _safety_label(record):
                 print(compare(record, _reference(earlier, record["case"], record["dx"],
                                                  record["u_end"])))
         return
@@ -126,6 +139,9 @@ def main(argv=None) -> None:
         else:
             reference = run_case(name, "explicit", None, a.u_end, a.dx, a.runs)
             _emit(reference, None, a.out)
+        for safety in a.explicit_safety:
+            _emit(run_case(name, "explicit", None, a.u_end, a.dx, a.runs, safety), reference,
+                  a.out)
         for tol in a.tol:
             _emit(run_case(name, "adaptive", tol, a.u_end, a.dx, a.runs), reference, a.out)
 
@@ -135,10 +151,20 @@ def _records(paths: list[Path]) -> list[dict]:
 
 
 def _reference(records: list[dict], name: str, dx: float, u_end: float) -> dict | None:
-    """The last explicit record of the case at ``dx`` to ``u_end``, None if there is none."""
+    """The last explicit record of the case at ``dx`` to ``u_end`` at the default step, None
+    if there is none."""
     found = [r for r in records if r["integrator"] == "explicit" and r["case"] == name
-             and r["dx"] == dx and r["u_end"] == u_end]
+             and r["dx"] == dx and r["u_end"] == u_end and not _safety_label(r)]
     return found[-1] if found else None
+
+
+def _safety_label(record: dict) -> str:
+    """``s0.45`` for an explicit record at a step other than the default, else ``""``."""
+    safety = record.get("safety")
+    default = skfric.Numerics().safety
+    if record["integrator"] != "explicit" or safety is None or safety == default:
+        return ""
+    return f"s{safety:g}"
 
 
 def _emit(record: dict, reference: dict | None, out: Path | None) -> None:
