@@ -123,13 +123,16 @@ def main(argv=None) -> None:
     ap.add_argument("--show", nargs="+", type=Path, default=[],
                     help="run nothing: print the adaptive records of these JSON lines files "
                          "against --reference")
+    ap.add_argument("--reference-safety", type=float,
+                    help="with --show: the reference is the explicit record at this "
+                         "fraction of the stable step (default: the default step)")
     a = ap.parse_args(argv)
     earlier = _records(a.reference)
     if a.show:
         for record in _records(a.show):
             if record["integrator"] == "adaptive" or _safety_label(record):
                 print(compare(record, _reference(earlier, record["case"], record["dx"],
-                                                 record["u_end"])))
+                                                 record["u_end"], a.reference_safety)))
         return
     for name in a.case:
         reference = None
@@ -150,11 +153,13 @@ def _records(paths: list[Path]) -> list[dict]:
     return [json.loads(line) for path in paths for line in open(path) if line.strip()]
 
 
-def _reference(records: list[dict], name: str, dx: float, u_end: float) -> dict | None:
-    """The last explicit record of the case at ``dx`` to ``u_end`` at the default step, None
-    if there is none."""
+def _reference(records: list[dict], name: str, dx: float, u_end: float,
+               safety: float | None = None) -> dict | None:
+    """The last explicit record of the case at ``dx`` to ``u_end`` at ``safety`` times the
+    stable step (None: the default), None if there is none."""
+    label = "" if safety is None else _safety_label({"integrator": "explicit", "safety": safety})
     found = [r for r in records if r["integrator"] == "explicit" and r["case"] == name
-             and r["dx"] == dx and r["u_end"] == u_end and not _safety_label(r)]
+             and r["dx"] == dx and r["u_end"] == u_end and _safety_label(r) == label]
     return found[-1] if found else None
 
 
