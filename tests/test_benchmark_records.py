@@ -1,0 +1,58 @@
+"""The accuracy benchmark picks the right explicit reference from its stored records.
+
+``benchmarks/adaptive_vs_explicit.py`` compares runs with an explicit record of the same
+case, dx and U; since explicit runs at other steps (``--explicit-safety``) are stored in
+the same files, a wrong choice would silently measure a table against the wrong run.
+"""
+
+import importlib.util
+import json
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = ROOT / "benchmarks" / "results" / "adaptive"
+
+
+@pytest.fixture(scope="module")
+def bench():
+    spec = importlib.util.spec_from_file_location(
+        "adaptive_vs_explicit", ROOT / "benchmarks" / "adaptive_vs_explicit.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def _record(integrator, safety, mu, tol=None):
+    return {"case": "c", "dx": 0.1, "u_end": 0.06, "integrator": integrator, "tol": tol,
+            "safety": safety, "bulk": [{"mu_m": mu}]}
+
+
+def test_the_reference_is_the_explicit_run_at_the_asked_step(bench):
+    records = [_record("explicit", 0.9, 1.0), _record("explicit", 0.45, 2.0),
+               _record("adaptive", 0.9, 3.0, tol=1e-3), _record("explicit", 0.225, 4.0)]
+    assert bench._reference(records, "c", 0.1, 0.06)["bulk"][0]["mu_m"] == 1.0
+    assert bench._reference(records, "c", 0.1, 0.06, 0.45)["bulk"][0]["mu_m"] == 2.0
+    assert bench._reference(records, "c", 0.1, 0.06, 0.9)["bulk"][0]["mu_m"] == 1.0
+    assert bench._reference(records, "c", 0.1, 0.06, 0.1) is None
+    assert bench._reference(records, "c", 0.1, 0.07) is None
+
+
+def test_records_without_a_safety_are_at_the_default_step(bench):
+    """The records stored before ``--explicit-safety`` carry no ``safety``."""
+    old = _record("explicit", None, 1.0)
+    del old["safety"]
+    assert bench._safety_label(old) == ""
+    assert bench._reference([old], "c", 0.1, 0.06)["bulk"][0]["mu_m"] == 1.0
+    assert bench._safety_label(_record("explicit", 0.45, 1.0)) == "s0.45"
+    assert bench._safety_label(_record("adaptive", 0.45, 1.0, tol=1e-3)) == ""
+
+
+def test_the_stored_half_step_records_are_at_half_the_step():
+    """Every record of the half-step file ran at 0.45 of the stable step, so that the docs'
+    table of the reference's own step is what its title says."""
+    records = [json.loads(line) for line in open(RESULTS / "explicit_half_step.jsonl")]
+    assert {r["case"] for r in records} == {"small", "L0.5_W0.5_P0.006", "L1_W1_P0.012",
+                                            "L1_W1_P0.004", "default"}
+    assert all(r["integrator"] == "explicit" and r["safety"] == 0.45 for r in records)
