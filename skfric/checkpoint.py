@@ -204,6 +204,12 @@ def latest(folder, required: bool = False) -> dict | None:
     return None
 
 
+#: Relative difference of a checkpoint's step from a new set-up's that is round-off: the
+#: stable step comes from an iterative eigenvalue solve (to 1e-6) whose last bits depend on
+#: the machine's BLAS; a resumed run within it goes on with the checkpoint's step.
+DT_ROUNDOFF = 1e-12
+
+
 def restore(sim, data: dict) -> dict:
     """Put a loaded checkpoint back into a freshly set-up ``sim``; return its stage dict.
 
@@ -213,7 +219,9 @@ def restore(sim, data: dict) -> dict:
     Raises
     ------
     CheckpointError
-        When the checkpoint belongs to other parameters or another time step.
+        When the checkpoint belongs to other parameters or another time step (one that
+        :meth:`Simulation.from_checkpoint` has not taken over as round-off, see
+        :data:`DT_ROUNDOFF`).
     """
     meta = data["meta"]
     # the checkpoint's parameters read back, so that fields added since have their defaults

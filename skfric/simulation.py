@@ -130,6 +130,12 @@ class Simulation:
         """Set up a run again from a checkpoint already read (:func:`checkpoint.latest`);
         ``params`` as in :meth:`resume`."""
         sim = cls(params if params is not None else data["params"])
+        dt = float(data["meta"]["dt"])
+        if dt != sim.dt and abs(dt - sim.dt) <= checkpoint.DT_ROUNDOFF * sim.dt:
+            # the stable step's eigenvalue solve rounds differently on another machine (its
+            # BLAS): the run goes on with the step it was taken with
+            sim.dt = dt
+            sim.loop = make_loop(sim.params, sim.block, sim.matrices, sim.f_ext, dt)
         sim._stage = checkpoint.restore(sim, data)
         sim.resumed_from = data["path"]
         return sim

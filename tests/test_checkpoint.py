@@ -138,6 +138,22 @@ def test_resume_refuses_other_parameters_and_empty_folders(checkpointed, tmp_pat
         checkpoint.restore(other, data)
 
 
+def test_a_step_that_differs_in_its_last_bits_is_the_checkpoints_own(checkpointed):
+    """On another machine the stable step's eigenvalue solve may round differently: a
+    checkpoint whose step differs from the new set-up's by round-off resumes with its own
+    step (the run it continues), one that differs by more is refused."""
+    folder, _, _ = checkpointed
+    data = checkpoint.latest(folder, required=True)
+    dt = data["meta"]["dt"]
+    data["meta"]["dt"] = dt * (1.0 + 4e-16)
+    resumed = Simulation.from_checkpoint(data)
+    assert resumed.dt == data["meta"]["dt"] != dt
+    assert resumed.loop.dt == data["meta"]["dt"]
+    data["meta"]["dt"] = dt * (1.0 + 1e-9)
+    with pytest.raises(CheckpointError, match="dt = .* differs"):
+        Simulation.from_checkpoint(data)
+
+
 @pytest.mark.parametrize("kwargs, name", [({"every_steps": 0}, "every_steps"),
                                           ({"every_s": -1.0}, "every_s"),
                                           ({"keep": 1}, "keep")])
