@@ -9,7 +9,7 @@ Usage (dimensionless units H = rho = E = 1)::
     python benchmarks/adaptive_vs_explicit.py --show NEW.jsonl \\
         --reference benchmarks/results/adaptive/*_side_by_side.jsonl
     python benchmarks/adaptive_vs_explicit.py --case small --u-end 0.03 --tol 2e-3 1e-3 5e-4
-    python benchmarks/adaptive_vs_explicit.py --case small --u-end 0.03 --tol \
+    python benchmarks/adaptive_vs_explicit.py --case small --u-end 0.03 --tol \\
         --explicit-safety 0.45 --skip-explicit --reference RESULTS.jsonl
 
 Each case runs from the frictionless static state (``relax="static"``, the same start for
@@ -157,19 +157,23 @@ def _reference(records: list[dict], name: str, dx: float, u_end: float,
                safety: float | None = None) -> dict | None:
     """The last explicit record of the case at ``dx`` to ``u_end`` at ``safety`` times the
     stable step (None: the default), None if there is none."""
-    label = "" if safety is None else _safety_label({"integrator": "explicit", "safety": safety})
+    wanted = skfric.Numerics().safety if safety is None else safety
     found = [r for r in records if r["integrator"] == "explicit" and r["case"] == name
-             and r["dx"] == dx and r["u_end"] == u_end and _safety_label(r) == label]
+             and r["dx"] == dx and r["u_end"] == u_end and _step_of(r) == wanted]
     return found[-1] if found else None
+
+
+def _step_of(record: dict) -> float:
+    """The record's step as a fraction of the stable one (records made before
+    ``--explicit-safety`` carry none: the default)."""
+    return record.get("safety") or skfric.Numerics().safety
 
 
 def _safety_label(record: dict) -> str:
     """``s0.45`` for an explicit record at a step other than the default, else ``""``."""
-    safety = record.get("safety")
-    default = skfric.Numerics().safety
-    if record["integrator"] != "explicit" or safety is None or safety == default:
+    if record["integrator"] != "explicit" or _step_of(record) == skfric.Numerics().safety:
         return ""
-    return f"s{safety:g}"
+    return f"s{_step_of(record):g}"
 
 
 def _emit(record: dict, reference: dict | None, out: Path | None) -> None:
