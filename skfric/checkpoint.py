@@ -220,7 +220,7 @@ def restore(sim, data: dict) -> dict:
     ------
     CheckpointError
         When the checkpoint belongs to other parameters or another time step (one that
-        :meth:`Simulation.from_checkpoint` has not taken over as round-off, see
+        ``Simulation(..., resume_dt=...)`` has not taken over as round-off, see
         :data:`DT_ROUNDOFF`).
     """
     meta = data["meta"]

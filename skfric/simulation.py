@@ -48,6 +48,11 @@ class Simulation:
         :func:`skfric.symmetry.mirrored_mesh`), assembled element by element because its
         cubes need not all be alike; by default :func:`skfric.mesh.build_mesh`'s. A
         checkpoint of such a run resumes only with the same mesh passed again.
+    resume_dt : float, optional
+        The step of a checkpoint this set-up is to resume (:meth:`from_checkpoint`): taken
+        instead of the step computed here when the two differ by round-off
+        (:data:`skfric.checkpoint.DT_ROUNDOFF`; the stable step's eigenvalue solve rounds
+        differently on another machine), so that the run goes on with its own step.
 
     Raises
     ------
@@ -57,7 +62,8 @@ class Simulation:
         usual cubes).
     """
 
-    def __init__(self, params: SimulationParams, block: BlockMesh | None = None):
+    def __init__(self, params: SimulationParams, block: BlockMesh | None = None, *,
+                 resume_dt: float | None = None):
         num = params.numerics
         if num.operator is None:  # record the operator that runs: the integrator's own
             params = params.replace(numerics__operator=OPERATORS_OF[num.integrator][0])
@@ -74,7 +80,7 @@ class Simulation:
             self.matrices = assemble_direct(block, params.material)
         self.assembly_s = time.perf_counter() - t0
         self.dt_stable = whole_stable_dt(self.matrices, self.block)  # the whole block's
-        self.dt = self._time_step()
+        self.dt = self._time_step(resume_dt)
         load = params.loading
         self.f_ext = pressure_load(self.block, load.p_ext)
         self.loop = make_loop(params, self.block, self.matrices, self.f_ext, self.dt)
@@ -86,17 +92,22 @@ class Simulation:
         self._stage = None  # bookkeeping of the loading stage, once it has started
         self.resumed_from = None
 
-    def _time_step(self) -> float:
-        """The step of ``params.numerics`` on this mesh; refuses one above the limit."""
+    def _time_step(self, resume_dt: float | None) -> float:
+        """The step of ``params.numerics`` on this mesh, or ``resume_dt`` where it differs
+        from it by round-off; refuses one above the limit."""
         num = self.params.numerics
         if num.integrator == "implicit":
-            return num.dt_factor * self.dt_stable
-        if num.dt is None:  # the explicit step, and the adaptive integrator's smallest
-            return num.safety * self.dt_stable
-        if num.dt > self.dt_stable:
+            dt = num.dt_factor * self.dt_stable
+        elif num.dt is None:  # the explicit step, and the adaptive integrator's smallest
+            dt = num.safety * self.dt_stable
+        elif num.dt > self.dt_stable:
             raise ValueError(f"dt = {num.dt:g} exceeds the stability limit of this mesh: "
                              f"allowed range (0, {self.dt_stable:.6g}]")
-        return num.dt
+        else:
+            dt = num.dt
+        if resume_dt is not None and abs(resume_dt - dt) <= checkpoint.DT_ROUNDOFF * dt:
+            return float(resume_dt)
+        return dt
 
     @property
     def record_dt(self) -> float:
@@ -129,13 +140,8 @@ class Simulation:
                         ) -> "Simulation":
         """Set up a run again from a checkpoint already read (:func:`checkpoint.latest`);
         ``params`` as in :meth:`resume`."""
-        sim = cls(params if params is not None else data["params"])
-        dt = float(data["meta"]["dt"])
-        if dt != sim.dt and abs(dt - sim.dt) <= checkpoint.DT_ROUNDOFF * sim.dt:
-            # the stable step's eigenvalue solve rounds differently on another machine (its
-            # BLAS): the run goes on with the step it was taken with
-            sim.dt = dt
-            sim.loop = make_loop(sim.params, sim.block, sim.matrices, sim.f_ext, dt)
+        sim = cls(params if params is not None else data["params"],
+                  resume_dt=data["meta"]["dt"])
         sim._stage = checkpoint.restore(sim, data)
         sim.resumed_from = data["path"]
         return sim
