@@ -3,6 +3,7 @@
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -196,9 +197,9 @@ def _gauss_seidel_on(S, free, max_sweeps, give_up):
     v = np.zeros(free.size)
     out = [np.empty(free.size), np.empty(n_b), np.empty(n_b), np.empty(n_b, bool)]
     s_t = np.ones(n_b)
-    sweeps, converged = interface_gs(1.0, 1.0, np.ones(n_b), free, S, s_t, law.slip,
-                                     law.param_array(n_b), state, state.copy(), v, *out,
-                                     max_sweeps, 1e-12, give_up)
+    sweeps, converged, _ = interface_gs(1.0, 1.0, np.ones(n_b), free, S, s_t, law.slip,
+                                        law.param_array(n_b), state, state.copy(), v, *out,
+                                        max_sweeps, 1e-12, give_up)
     return sweeps, converged, v
 
 
@@ -221,6 +222,44 @@ def test_the_interface_solve_gives_up_only_when_it_cannot_converge(coupling, con
     else:
         assert adaptive.RATE_WINDOW < sweeps <= adaptive.RATE_WINDOW + 5
         assert sweeps_all == 200
+
+
+def test_a_node_at_the_laws_jump_is_held_there_at_the_smallest_step():
+    """The interface problem of a step at the smallest rung where a run stopped (L = W = 0.5,
+    tol 2.5e-4, U = 0.00356; stored in ``tests/data/interface_cycle_at_jump.npz``). One node
+    sits at the paper's law's jump at ``v = v_e`` (``mu`` falls by ``(mu_S - mu_K) v_e /
+    v_c``, 3.3e-4 of ``mu_S``): Gauss-Seidel flips it between the two branches every sweep
+    (0.99894 and 1.00004 ``v_e``) and never converges. Held at the mean of the two, the
+    solve converges; that node's speed is ``v_e`` to within half the cycle (5.5e-4 ``v_e``)
+    and its friction coefficient lies on the jump, between the two branches' values; every
+    other node satisfies the law (``|p_t| = mu(s) p_z``, to the solve's tolerance)."""
+    d = np.load(Path(__file__).parent / "data" / "interface_cycle_at_jump.npz")
+    mu_s, mu_k, v_c, v_e = (float(d[k]) for k in ("mu_s", "mu_k", "v_c", "v_e"))
+    law = laws.VelocityWeakening(mu_s=mu_s, mu_k=mu_k, v_c=v_c, v_e=v_e)
+    n_b = d["u_b"].size
+
+    def solve(hold_cycle):
+        state = law.initial_state(n_b)
+        v = d["v"].copy()
+        out = [np.empty(3 * n_b), np.empty(n_b), np.empty(n_b), np.empty(n_b, bool)]
+        sweeps, converged, held = interface_gs(
+            float(d["h"]), float(d["dt_law"]), d["u_b"], d["free_b"], d["S"], d["s_t"],
+            law.slip, law.param_array(n_b), state, state.copy(), v, *out, 2000,
+            float(d["tol_v"]), False, hold_cycle)
+        return converged, held, v, *out
+
+    converged, held, *_ = solve(0.0)
+    assert not converged and held == 0
+    converged, held, v, p, speed, mu, closed = solve(
+        adaptive.HOLD_CYCLE_OVER_V_ROD * float(d["v_rod"]))
+    assert converged and held == 1
+    np.testing.assert_allclose(p, d["S"] @ (v - d["free_b"]), rtol=0, atol=1e-20)
+    on_law = np.abs(law.mu(speed) - mu) < 1e-9
+    (node,) = np.flatnonzero(~on_law)  # the held node, the only one off either branch
+    assert abs(speed[node] / v_e - 1.0) < 5.5e-4
+    assert mu_s - (mu_s - mu_k) * v_e / v_c - 1e-9 < mu[node] < mu_s
+    traction = np.hypot(p[0::3], p[1::3])
+    np.testing.assert_allclose(traction[closed], (mu * p[2::3])[closed], rtol=1e-6, atol=0)
 
 
 def test_friction_slopes_are_the_laws_own_on_each_branch():

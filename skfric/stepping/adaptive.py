@@ -44,7 +44,9 @@ converge, or when the step's interface problem is not well posed at its solution
 falls with speed faster than the step's stiffness holds them); a rejection is never
 accepted silently, and the counts are kept. At the smallest step (the explicit stable step,
 which resolves everything the explicit loop resolves) the error estimates and the
-well-posedness are not enforced, but the interface solve still is.
+well-posedness are not enforced, but the interface solve still is (there a node held
+at a jump of its law by a two-sweep cycle of the solve is held at the jump,
+``HOLD_CYCLE_OVER_V_ROD``, and counted).
 
 The steps lie on a geometric ladder ``h_k = h_min 2^k``, so that a few factorisations of
 ``A`` serve a whole run: each rung's system (:class:`StepSystem`) is built once and kept while
@@ -127,6 +129,17 @@ SPEED_TOL = 1e-6
 #: At the smallest step a failed interface solve stops the run: it may take this many times
 #: ``max_sweeps`` there.
 SMALLEST_STEP_SWEEPS = 10
+#: At the smallest step, a node whose tangential velocity flips between two values from one
+#: sweep to the next, by at most this fraction of ``v_rod``, while the rest of the state
+#: repeats, is held at their mean (:func:`interface_gs`, ``hold_cycles``). Such a two-sweep
+#: cycle is a node at a jump of its law: the paper's law falls by ``(mu_S - mu_K) v_e / v_c``
+#: (4e-4) at ``v = v_e``, so near there a node on the static branch pushes its neighbours
+#: onto a trial speed that puts it on the weakening branch, and back. Neither branch has a
+#: root there, only the jump itself (speed ``v_e``, friction between the two branch values):
+#: the mean of the two is within half the cycle of it. Measured: L = W = 0.5 at tol 2.5e-4,
+#: U = 0.00356, one node cycling between 0.99894 and 1.00004 ``v_e`` (4.9e-10, 2.4e-5
+#: ``v_rod``), which stopped the run before the hold.
+HOLD_CYCLE_OVER_V_ROD = 1e-3
 #: Sweeps over which :func:`interface_gs` measures its contraction before giving up.
 RATE_WINDOW = 10
 #: Accepted steps before a rung whose interface solve failed is tried again; doubled at
@@ -183,7 +196,7 @@ def _set_velocity(S, i, dv, v, p):
 
 @numba.njit(cache=True)
 def interface_gs(h, dt_law, u_b, free_b, S, s_t, slip, law_params, law_state, state0, v, p,
-                 speed, mu_out, closed, max_sweeps, tol_v, give_up):
+                 speed, mu_out, closed, max_sweeps, tol_v, give_up, hold_cycle=0.0):
     """Gauss-Seidel on the bottom's velocities for the contact and friction.
 
     The impulses on the bottom DOFs are ``p = S (v - free_b)``, ``S`` the bottom's Schur
@@ -238,11 +251,20 @@ def interface_gs(h, dt_law, u_b, free_b, S, s_t, slip, law_params, law_state, st
         ``RATE_WINDOW`` sweeps) cannot reach ``tol_v`` within ``max_sweeps``: a step whose
         system has a growing mode near ``lambda theta h = 1`` stalls there, and the sweeps
         it would waste are most of a precursor phase's cost.
+    hold_cycle : float
+        Where positive: once the state repeats every second sweep (to ``tol_v``), each node
+        whose tangential velocity flips by more than ``tol_v`` but at most ``hold_cycle``
+        between the two is held at the mean of the two (``HOLD_CYCLE_OVER_V_ROD``: a node at
+        a jump of its law, where the law has no root but the jump); the other nodes sweep on.
+        A held node's ``speed`` and ``mu_out`` are then those its velocity and impulses
+        give.
 
     Returns
     -------
     sweeps : int
     converged : bool
+    held : int
+        Nodes held at a two-sweep cycle (0 unless ``hold_cycle`` is positive).
     """
     n_bottom = u_b.size
     n = 3 * n_bottom
@@ -254,6 +276,11 @@ def interface_gs(h, dt_law, u_b, free_b, S, s_t, slip, law_params, law_state, st
     sweeps = 0
     converged = False
     history = np.empty(max_sweeps)
+    held = np.zeros(n_bottom, dtype=np.bool_)
+    n_held = 0
+    v_last = v.copy()  # the velocities one and two sweeps ago (for hold_cycle)
+    v_before = v.copy()
+    last_hold = 0
     for sweep in range(max_sweeps):
         sweeps += 1
         change = 0.0
@@ -266,6 +293,8 @@ def interface_gs(h, dt_law, u_b, free_b, S, s_t, slip, law_params, law_state, st
             if dv != 0.0:
                 _set_velocity(S, iz, dv, v, p)
             change = max(change, abs(dv))
+            if held[b]:
+                continue
             ix = 3 * b
             iy = ix + 1
             st = s_t[b]
@@ -293,7 +322,37 @@ def interface_gs(h, dt_law, u_b, free_b, S, s_t, slip, law_params, law_state, st
             rate = (change / history[sweep - RATE_WINDOW]) ** (1.0 / RATE_WINDOW)
             if rate >= 1.0 or sweeps + math.log(tol_v / change) / math.log(rate) > max_sweeps:
                 break
-    return sweeps, converged
+        if hold_cycle > 0.0 and sweep >= last_hold + 2:
+            if np.max(np.abs(v - v_before)) <= tol_v:  # the state repeats every second sweep
+                n_held += _hold_flipping_nodes(S, v, p, v_last, held, tol_v, hold_cycle)
+                last_hold = sweep
+        v_before[:] = v_last
+        v_last[:] = v
+    for b in range(n_bottom):
+        if held[b]:
+            speed[b] = math.hypot(v[3 * b], v[3 * b + 1])
+            normal = p[3 * b + 2]
+            mu_out[b] = math.hypot(p[3 * b], p[3 * b + 1]) / normal if normal > 0.0 else 0.0
+    return sweeps, converged, n_held
+
+
+@numba.njit(cache=True)
+def _hold_flipping_nodes(S, v, p, v_last, held, tol_v, hold_cycle):
+    """Hold, at the mean of this sweep's and the last one's, every node whose tangential
+    velocity flips between them by more than ``tol_v`` and at most ``hold_cycle`` (and
+    whose normal velocity does not); returns how many were newly held."""
+    n_new = 0
+    for b in range(held.size):
+        ix, iy, iz = 3 * b, 3 * b + 1, 3 * b + 2
+        flip = max(abs(v[ix] - v_last[ix]), abs(v[iy] - v_last[iy]))
+        if (held[b] or flip <= tol_v or flip > hold_cycle
+                or abs(v[iz] - v_last[iz]) > tol_v):
+            continue
+        _set_velocity(S, ix, 0.5 * (v_last[ix] - v[ix]), v, p)
+        _set_velocity(S, iy, 0.5 * (v_last[iy] - v[iy]), v, p)
+        held[b] = True
+        n_new += 1
+    return n_new
 
 
 @numba.njit(cache=True)
@@ -594,6 +653,7 @@ class AdaptiveLoop(ContactLoop):
         self.last_elapsed = 0.0
         self.sweeps_last = 0  # Gauss-Seidel sweeps of the last trial step
         self.ill_posed = 0  # trial steps not well posed since the loop was made
+        self.held_at_jumps = 0  # nodes held at a law's jump (smallest steps) since then
 
     # ------------------------------------------------------------------ the ladder
     @property
@@ -689,10 +749,11 @@ class AdaptiveLoop(ContactLoop):
 
     def stats(self) -> dict:
         """Rejections, factorisations and the ladder, for ``summary.json``
-        (``rejected_ill_posed``, of the interface rejections those not well posed, counts
-        from the loop's making: a resumed run's from its resume)."""
+        (``rejected_ill_posed``, of the interface rejections those not well posed, and
+        ``held_at_jumps``, the nodes that interface solves at the smallest step held at a
+        jump of the law, count from the loop's making: a resumed run's from its resume)."""
         return {"rejected": self.rejected, "rejected_interface": self.rejected_interface,
-                "rejected_ill_posed": self.ill_posed,
+                "rejected_ill_posed": self.ill_posed, "held_at_jumps": self.held_at_jumps,
                 "setups": self.setups, "setup_s": self.setup_s, "rungs": self.n_rungs,
                 "dt_min": self.dt, "dt_max": self.dt * LADDER_RATIO ** (self.n_rungs - 1),
                 "tol_length": self.tol_length, "mu_tol": self.mu_tol,
@@ -785,12 +846,13 @@ class AdaptiveLoop(ContactLoop):
         # friction reaches mu_S at 0.025 v_rod)
         tol_v = min(self.interface_tol * self.tol_length / th, SPEED_TOL * self.v_rod)
         smallest = sys_.h == self.dt  # the explicit step: nothing but the solve is enforced
-        sweeps, converged = interface_gs(
+        sweeps, converged, held = interface_gs(
             th, h, u_pre[3 * self.bottom_nodes + 2], free_b, sys_.S, sys_.s_t,
             self.law.slip, self.law_params, self.law_state, self._state0, v_b, p_b, speed,
             mu, closed, self.max_sweeps * (SMALLEST_STEP_SWEEPS if smallest else 1),
-            tol_v, not smallest)
+            tol_v, not smallest, HOLD_CYCLE_OVER_V_ROD * self.v_rod if smallest else 0.0)
         self.sweeps_last = sweeps
+        self.held_at_jumps += held if converged else 0
         slope = np.zeros(nb)
         if converged and not smallest:
             friction_slopes(h, v_b, p_b, sys_.s_t, self.law.slip, self.law_params,
