@@ -44,9 +44,9 @@ converge, or when the step's interface problem is not well posed at its solution
 falls with speed faster than the step's stiffness holds them); a rejection is never
 accepted silently, and the counts are kept. At the smallest step (the explicit stable step,
 which resolves everything the explicit loop resolves) the error estimates and the
-well-posedness are not enforced, but the interface solve still is (there a node held
-at a jump of its law by a two-sweep cycle of the solve is held at the jump,
-``HOLD_CYCLE_OVER_V_ROD``, and counted).
+well-posedness are not enforced, but the interface solve still is (there a node that the
+solve flips every sweep between the two sides of a jump of its law is held on the jump,
+and counted: ``HOLD_CYCLE_OVER_V_ROD``).
 
 The steps lie on a geometric ladder ``h_k = h_min 2^k``, so that a few factorisations of
 ``A`` serve a whole run: each rung's system (:class:`StepSystem`) is built once and kept while
@@ -131,7 +131,7 @@ SPEED_TOL = 1e-6
 SMALLEST_STEP_SWEEPS = 10
 #: At the smallest step, a node whose tangential velocity flips between two values from one
 #: sweep to the next, by at most this fraction of ``v_rod``, while the rest of the state
-#: repeats, is held at their mean (:func:`interface_gs`, ``hold_cycles``). Such a two-sweep
+#: repeats, is held at their mean (:func:`interface_gs`, ``hold_cycle``). Such a two-sweep
 #: cycle is a node at a jump of its law: the paper's law falls by ``(mu_S - mu_K) v_e / v_c``
 #: (4e-4) at ``v = v_e``, so near there a node on the static branch pushes its neighbours
 #: onto a trial speed that puts it on the weakening branch, and back. Neither branch has a
@@ -322,12 +322,13 @@ def interface_gs(h, dt_law, u_b, free_b, S, s_t, slip, law_params, law_state, st
             rate = (change / history[sweep - RATE_WINDOW]) ** (1.0 / RATE_WINDOW)
             if rate >= 1.0 or sweeps + math.log(tol_v / change) / math.log(rate) > max_sweeps:
                 break
-        if hold_cycle > 0.0 and sweep >= last_hold + 2:
-            if np.max(np.abs(v - v_before)) <= tol_v:  # the state repeats every second sweep
+        if hold_cycle > 0.0:
+            if sweep >= last_hold + 2 and np.max(np.abs(v - v_before)) <= tol_v:
+                # the state repeats every second sweep
                 n_held += _hold_flipping_nodes(S, v, p, v_last, held, tol_v, hold_cycle)
                 last_hold = sweep
-        v_before[:] = v_last
-        v_last[:] = v
+            v_before[:] = v_last
+            v_last[:] = v
     for b in range(n_bottom):
         if held[b]:
             speed[b] = math.hypot(v[3 * b], v[3 * b + 1])
