@@ -11,6 +11,7 @@ Usage (dimensionless units H = rho = E = 1)::
     python benchmarks/adaptive_vs_explicit.py --case small --u-end 0.03 --tol 2e-3 1e-3 5e-4
     python benchmarks/adaptive_vs_explicit.py --case small --u-end 0.03 --tol \\
         --explicit-safety 0.45 --skip-explicit --reference RESULTS.jsonl
+    python benchmarks/adaptive_vs_explicit.py --halving benchmarks/results/adaptive/*.jsonl
 
 Each case runs from the frictionless static state (``relax="static"``, the same start for
 both integrators) with one numba thread, explicit first, then the adaptive integrator at
@@ -22,13 +23,16 @@ record per run (with each run's summary entries) to a file, so an interrupted ca
 what it finished; ``--runs DIR`` keeps the run folders (to resume or plot them).
 ``--explicit-safety S`` adds explicit runs at ``S`` times the stable step (the reference
 runs at the default 0.9), compared with the reference like the adaptive runs: how much the
-reference itself moves with its step.
+reference itself moves with its step. ``--halving FILES`` runs nothing and prints, for every
+adaptive record whose case also ran at half its tolerance, how much that moved each bulk
+slip.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import time
 from pathlib import Path
 
@@ -123,11 +127,18 @@ def main(argv=None) -> None:
     ap.add_argument("--show", nargs="+", type=Path, default=[],
                     help="run nothing: print the adaptive records of these JSON lines files "
                          "against --reference")
+    ap.add_argument("--halving", nargs="+", type=Path, default=[],
+                    help="run nothing: print how halving the tolerance moved the bulk slips "
+                         "of the adaptive records of these JSON lines files")
     ap.add_argument("--reference-safety", type=float,
                     help="with --show: the reference is the explicit record at this "
                          "fraction of the stable step (default: the default step)")
     a = ap.parse_args(argv)
     earlier = _records(a.reference)
+    if a.halving:
+        for line in halvings(_records(a.halving)):
+            print(line)
+        return
     if a.show:
         for record in _records(a.show):
             if record["integrator"] == "adaptive" or _safety_label(record):
@@ -147,6 +158,31 @@ def main(argv=None) -> None:
                   a.out)
         for tol in a.tol:
             _emit(run_case(name, "adaptive", tol, a.u_end, a.dx, a.runs), reference, a.out)
+
+
+def halvings(records: list[dict]) -> list[str]:
+    """For each adaptive record (the last of its case, dx, U and tolerance) whose case also
+    ran at half the tolerance: the change of each bulk slip's ``mu_M`` (%) and ``A_c/A_0``
+    from the tolerance to its half."""
+    runs = {}
+    for r in records:
+        if r["integrator"] == "adaptive":
+            runs[(r["case"], r["dx"], r["u_end"], r["tol"])] = r
+    lines = []
+    for (case, dx, u_end, tol), coarse in sorted(runs.items(), key=lambda kv: (kv[0][0],
+                                                                               -kv[0][3])):
+        fine = next((r for key, r in runs.items() if key[:3] == (case, dx, u_end)
+                     and math.isclose(key[3], tol / 2, rel_tol=1e-9)), None)
+        if fine is None:
+            continue
+        pairs = list(zip(coarse["bulk"], fine["bulk"]))
+        d_mu = ", ".join(f"{100 * (f['mu_m'] / c['mu_m'] - 1):+.2f}" for c, f in pairs)
+        d_area = ", ".join(f"{f['area_c'] - c['area_c']:+.3f}" for c, f in pairs)
+        lines.append(f"{case:>18} tol {tol:g} -> {tol / 2:g}: d mu_M {d_mu} %   "
+                     f"d A_c/A0 {d_area}   steps {coarse['steps']} -> {fine['steps']}"
+                     + ("" if len(coarse["bulk"]) == len(fine["bulk"]) else
+                        f"   ({len(coarse['bulk'])} and {len(fine['bulk'])} bulk slips)"))
+    return lines
 
 
 def _records(paths: list[Path]) -> list[dict]:

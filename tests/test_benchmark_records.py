@@ -56,3 +56,18 @@ def test_the_stored_half_step_records_are_at_half_the_step():
     assert {r["case"] for r in records} == {"small", "L0.5_W0.5_P0.006", "L1_W1_P0.012",
                                             "L1_W1_P0.004", "default"}
     assert all(r["integrator"] == "explicit" and r["safety"] == 0.45 for r in records)
+
+
+def test_the_halving_table_pairs_each_tolerance_with_its_half(bench):
+    """``--halving`` compares a run with the run at half its tolerance, slip by slip, and
+    with no other: 1e-3 with 5e-4 and 5e-4 with 2.5e-4, never 1e-3 with 2.5e-4 or an
+    explicit run."""
+    runs = [_record("adaptive", None, 0.2704, tol=1e-3),
+            _record("adaptive", None, 0.2717, tol=5e-4),
+            _record("adaptive", None, 0.2715, tol=2.5e-4), _record("explicit", 0.9, 0.3)]
+    for r, steps in zip(runs, (15357, 24315, 38279, 1)):
+        r.update(steps=steps, bulk=[{"mu_m": r["bulk"][0]["mu_m"], "area_c": 0.4}])
+    lines = bench.halvings(runs)
+    assert len(lines) == 2
+    assert "tol 0.001 -> 0.0005: d mu_M +0.48 %" in lines[0]
+    assert "tol 0.0005 -> 0.00025: d mu_M -0.07 %" in lines[1]
