@@ -169,8 +169,8 @@ def halvings(records: list[dict]) -> list[str]:
         if r["integrator"] == "adaptive":
             runs[(r["case"], r["dx"], r["u_end"], r["tol"])] = r
     lines = []
-    for (case, dx, u_end, tol), coarse in sorted(runs.items(), key=lambda kv: (kv[0][0],
-                                                                               -kv[0][3])):
+    for case, dx, u_end, tol in sorted(runs, key=lambda key: (key[0], -key[3])):
+        coarse = runs[(case, dx, u_end, tol)]
         fine = next((r for key, r in runs.items() if key[:3] == (case, dx, u_end)
                      and math.isclose(key[3], tol / 2, rel_tol=1e-9)), None)
         if fine is None:

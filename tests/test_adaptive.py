@@ -228,7 +228,7 @@ def test_a_node_at_the_laws_jump_is_held_there_at_the_smallest_step():
     """The interface problem of a step at the smallest rung where a run stopped (L = W = 0.5,
     tol 2.5e-4, U = 0.00356; stored in ``tests/data/interface_cycle_at_jump.npz``). One node
     sits at the paper's law's jump at ``v = v_e`` (``mu`` falls by ``(mu_S - mu_K) v_e /
-    v_c``, 3.3e-4 of ``mu_S``): Gauss-Seidel flips it between the two branches every sweep
+    v_c`` = 4.1e-4): Gauss-Seidel flips it between the two branches every sweep
     (0.99894 and 1.00004 ``v_e``) and never converges. Held at the mean of the two, the
     solve converges; that node's speed is ``v_e`` to within half the cycle (5.5e-4 ``v_e``)
     and its friction coefficient lies on the jump, between the two branches' values; every
