@@ -17,10 +17,10 @@ default 0.9). ``--mesh mirrored`` runs them all on the mirror-symmetric whole me
 ``--state FILE.npz`` keeps the common state: made and written when the file does not
 exist, read (and the source run skipped) when it does. Every ``2e-5`` of U each
 continuation records U, the slip area (fraction of bottom nodes in contact and faster than
-the recorder's slip threshold), the largest slip speed and F_T/F_N. Prints, per continuation, its wall time,
-its steps and the peak of F_T/F_N with its U, and, every ``--every`` of U, one line with
-the three recorded values of each; ``--out`` writes them to ``OUT/<name>.npy`` (columns U,
-slip fraction, largest slip speed, F_T/F_N).
+the recorder's slip threshold), the largest slip speed and F_T/F_N. Prints, per
+continuation, its wall time, its steps and the peak of F_T/F_N with its U, and, every
+``--every`` of U, one line with the three recorded values of each; ``--out`` writes them
+to ``OUT/<name>.npy`` (columns U, slip fraction, largest slip speed, F_T/F_N).
 """
 
 from __future__ import annotations

@@ -16,13 +16,17 @@ ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results" / "adaptive"
 
 
-@pytest.fixture(scope="module")
-def bench():
-    spec = importlib.util.spec_from_file_location(
-        "adaptive_vs_explicit", ROOT / "benchmarks" / "adaptive_vs_explicit.py")
+def _benchmark(name):
+    """The script ``benchmarks/<name>.py`` as a module."""
+    spec = importlib.util.spec_from_file_location(name, ROOT / "benchmarks" / f"{name}.py")
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
+
+
+@pytest.fixture(scope="module")
+def bench():
+    return _benchmark("adaptive_vs_explicit")
 
 
 def _record(integrator, safety, mu, tol=None):
@@ -78,10 +82,7 @@ def test_the_precursor_area_is_interpolated_to_the_speed_crossing():
     """``benchmarks/precursor_area.py``: the largest slip speed goes 1e-5, 1e-4 across
     ``v_quasi = 10**-4.5`` halfway in log speed, so the area is halfway between the two
     records' (0.6 and 0.8: 0.7, over ``A_0 = 2``: 0.35); no crossing gives None."""
-    spec = importlib.util.spec_from_file_location(
-        "precursor_area", ROOT / "benchmarks" / "precursor_area.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+    module = _benchmark("precursor_area")
 
     class Event:
         i_c = 1

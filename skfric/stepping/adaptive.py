@@ -278,8 +278,9 @@ def interface_gs(h, dt_law, u_b, free_b, S, s_t, slip, law_params, law_state, st
     history = np.empty(max_sweeps)
     held = np.zeros(n_bottom, dtype=np.bool_)
     n_held = 0
-    v_last = v.copy()  # the velocities one and two sweeps ago (for hold_cycle)
-    v_before = v.copy()
+    # the velocities one and two sweeps ago, kept only where cycles are held
+    v_last = v.copy() if hold_cycle > 0.0 else v[:0].copy()
+    v_before = v_last.copy()
     last_hold = 0
     for sweep in range(max_sweeps):
         sweeps += 1
