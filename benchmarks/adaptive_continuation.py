@@ -12,15 +12,18 @@ forces, law state, time), and continues it to ``--u1`` with each of ``--runs``:
 ``adaptive`` (the same loop), ``tolX`` (a new adaptive loop at tolerance X), ``dtmaxX``
 (at the default tolerance with the step capped at X) and ``explicit`` (the explicit loop;
 its velocity is taken as the state's; ``explicitX``: at ``X`` times the stable step, the
-default 0.9). ``--mesh mirrored`` runs them all on the mirror-symmetric whole mesh
+default 0.9); an adaptive name may end in ``/floorF``, which puts the ladder's smallest
+step at ``F`` times the usual one (the explicit stable step), e.g. ``tol2.5e-4/floor0.25``. ``--mesh mirrored`` runs them all on the mirror-symmetric whole mesh
 (:func:`skfric.symmetry.mirrored_mesh`, the explicit loop with its CSR operator).
 ``--state FILE.npz`` keeps the common state: made and written when the file does not
-exist, read (and the source run skipped) when it does. Every ``2e-5`` of U each
+exist, read (and the source run skipped) when it does; ``--base-state FILE.npz`` (a
+``--state`` file of an earlier U) starts the source run from that state instead of the
+static equilibrium. Every ``2e-5`` of U each
 continuation records U, the slip area (fraction of bottom nodes in contact and faster than
 the recorder's slip threshold), the largest slip speed and F_T/F_N. Prints, per
 continuation, its wall time, its steps and the peak of F_T/F_N with its U, and, every
 ``--every`` of U, one line with the three recorded values of each; ``--out`` writes them
-to ``OUT/<name>.npy`` (columns U, slip fraction, largest slip speed, F_T/F_N).
+to ``OUT/<name>.npy`` (a ``/`` of the name written ``_``; columns U, slip fraction, largest slip speed, F_T/F_N).
 """
 
 from __future__ import annotations
@@ -51,14 +54,33 @@ def continuation(params, name: str, mesh: str):
             numerics["numerics__operator"] = "csr"
         return Simulation(params.replace(**numerics), block=block)
     numerics = {"numerics__integrator": "adaptive"}
+    name, _, floor = name.partition("/floor")
+    if floor:  # the ladder starts at the loop's step, safety x the stable one
+        numerics["numerics__safety"] = 0.9 * float(floor)
     if name.startswith("tol"):
         numerics["numerics__tol"] = float(name[3:])
     elif name.startswith("dtmax"):
         numerics["numerics__dt_max"] = float(name[5:])
     elif name != "adaptive":
-        raise SystemExit(f"--runs: {name!r} is not adaptive, tolX, dtmaxX, explicit or "
-                         "explicitX")
+        raise SystemExit(f"--runs: {name!r} is not adaptive, tolX, dtmaxX (each with an "
+                         "optional /floorF), explicit or explicitX")
     return Simulation(params.replace(**numerics), block=block)
+
+
+def read_state(path: Path) -> tuple[float, dict]:
+    """The time and the arrays of a state file written by ``--state``."""
+    with np.load(path) as data:
+        return float(data["t"]), {k: data[k] for k in STATE}
+
+
+def set_state(loop, name: str, t: float, saved: dict) -> None:
+    """Put the state ``saved`` at time ``t`` into the loop of the run ``name``."""
+    for k, value in saved.items():
+        getattr(loop, k)[...] = value
+    loop.t = t
+    if name.startswith("explicit"):  # its work arrays as a step would leave them
+        loop.work[0][:] = loop.matrices.K @ loop.u
+        loop.work[1][:] = loop.matrices.C @ loop.v
 
 
 def main(argv=None) -> None:
@@ -76,19 +98,23 @@ def main(argv=None) -> None:
     ap.add_argument("--mesh", choices=("usual", "mirrored"), default="usual",
                     help="the whole mesh: the usual one or the mirror-symmetric one")
     ap.add_argument("--state", type=Path, help="npz file of the common state (read or made)")
+    ap.add_argument("--base-state", type=Path,
+                    help="npz file of an earlier state the source run starts from")
     a = ap.parse_args(argv)
     params = presets.preset(L=a.L, W=a.W, p_ext=a.p_ext).replace(numerics__relax="static")
     first = None
     if a.state is not None and a.state.exists():
-        with np.load(a.state) as data:
-            saved = {k: data[k] for k in STATE}
-            t0 = float(data["t"])
+        t0, saved = read_state(a.state)
         print(f"state at U = {t0 * params.loading.v_rod:.6f} read from {a.state}")
     else:
         first = continuation(params, a.source, a.mesh)
         loop = first.loop
-        state = static_equilibrium(first.matrices, first.f_ext, first.block)
-        loop.start_from(state.u, state.normal)
+        if a.base_state is None:
+            state = static_equilibrium(first.matrices, first.f_ext, first.block)
+            loop.start_from(state.u, state.normal)
+        else:
+            t_base, base = read_state(a.base_state)
+            set_state(loop, a.source, t_base, base)
         while loop.t * loop.v_rod < a.u0:
             loop.advance(200 if a.source.startswith("explicit") else 1)
         saved = {k: getattr(loop, k).copy() for k in STATE}
@@ -105,12 +131,7 @@ def main(argv=None) -> None:
         sim = continuation(params, name, a.mesh) if fresh else first
         lp = sim.loop
         if fresh:
-            for k, value in saved.items():
-                getattr(lp, k)[...] = value
-            lp.t = t0
-            if name.startswith("explicit"):  # its work arrays as a step would leave them
-                lp.work[0][:] = lp.matrices.K @ lp.u
-                lp.work[1][:] = lp.matrices.C @ lp.v
+            set_state(lp, name, t0, saved)
         rows, next_u, steps0 = [], a.u0, lp.steps
         wall = time.perf_counter()
         while lp.t * lp.v_rod < a.u1:
@@ -127,7 +148,7 @@ def main(argv=None) -> None:
               f"peak F_T/F_N {rows[peak, 3]:.4f} at U = {rows[peak, 0]:.5f}", flush=True)
         if a.out is not None:
             a.out.mkdir(parents=True, exist_ok=True)
-            np.save(a.out / f"{name}.npy", rows)
+            np.save(a.out / f"{name.replace('/', '_')}.npy", rows)
     print("U       " + " | ".join(f"{n:>26}" for n in series))
     for u in np.arange(a.u0, a.u1, a.every):
         cells = []
