@@ -154,6 +154,22 @@ def test_the_creeping_interface_follows_the_explicit_loop_without_ringing(
     assert np.median(deviation) < 4e-4 * sim.params.loading.v_rod
 
 
+@pytest.mark.parametrize("tol, counted", [(1e-9, 30), (1e-1, 0)])
+def test_steps_over_their_tolerance_at_the_smallest_step_are_counted(tol, counted):
+    """With the ladder cut to its smallest step (``dt_max`` below it) every step is taken,
+    and each whose error estimate exceeds its tolerance is counted: all 30 pushed steps
+    from the static state at ``tol = 1e-9`` (the rod alone moves the displacement's estimate
+    to ~1e-8 against ``tol_length = 6e-12``), none at ``1e-1``."""
+    sim = Simulation(_adaptive(tol=tol, dt_max=1e-9))
+    loop = sim.loop
+    state = static_equilibrium(sim.matrices, sim.f_ext, sim.block)
+    loop.start_from(state.u, state.normal)
+    assert loop.n_rungs == 1
+    assert loop.advance(30) == 30
+    assert loop.over_tolerance_at_smallest == counted
+    assert loop.stats()["over_tolerance_at_smallest"] == counted
+
+
 def test_constant_friction_slides_at_its_coefficient():
     """Amontons for the block as a whole: with ``mu_s = mu_k = 0.3`` everywhere, once the
     whole interface slides the rod force is 0.3 F_N (to the viscous and inertial forces of

@@ -656,6 +656,8 @@ class AdaptiveLoop(ContactLoop):
         self.sweeps_last = 0  # Gauss-Seidel sweeps of the last trial step
         self.ill_posed = 0  # trial steps not well posed since the loop was made
         self.held_at_jumps = 0  # nodes held at a law's jump (smallest steps) since then
+        # steps taken at the smallest step with an error estimate over its tolerance
+        self.over_tolerance_at_smallest = 0
 
     # ------------------------------------------------------------------ the ladder
     @property
@@ -753,9 +755,12 @@ class AdaptiveLoop(ContactLoop):
         """Rejections, factorisations and the ladder, for ``summary.json``
         (``rejected_ill_posed``, of the interface rejections those not well posed, and
         ``held_at_jumps``, the nodes that interface solves at the smallest step held at a
-        jump of the law, count from the loop's making: a resumed run's from its resume)."""
+        jump of the law, and ``over_tolerance_at_smallest``, the steps taken at the smallest
+        step although an error estimate exceeded its tolerance, count from the loop's
+        making: a resumed run's from its resume)."""
         return {"rejected": self.rejected, "rejected_interface": self.rejected_interface,
                 "rejected_ill_posed": self.ill_posed, "held_at_jumps": self.held_at_jumps,
+                "over_tolerance_at_smallest": self.over_tolerance_at_smallest,
                 "setups": self.setups, "setup_s": self.setup_s, "rungs": self.n_rungs,
                 "dt_min": self.dt, "dt_max": self.dt * LADDER_RATIO ** (self.n_rungs - 1),
                 "tol_length": self.tol_length, "mu_tol": self.mu_tol,
@@ -886,9 +891,11 @@ class AdaptiveLoop(ContactLoop):
         holding = closed & ((speed == 0.0) | (slope != 0.0))
         err_mu = max(err_mu, self._damping_error(dv, h, p_b[2::3], holding, moving[B])
                      / self.mu_error_tol)
-        if not (err_u <= 1.0 and err_mu <= 1.0) and not smallest:
-            self.law_state[:] = self._state0
-            return (err_u, err_mu), None
+        if not (err_u <= 1.0 and err_mu <= 1.0):
+            if not smallest:
+                self.law_state[:] = self._state0
+                return (err_u, err_mu), None
+            self.over_tolerance_at_smallest += 1
         return (err_u, err_mu), (dv, rhs, dv_held, p_b, speed, mu, closed)
 
     def _damping_error(self, dv: np.ndarray, h: float, normal_impulse: np.ndarray,
