@@ -21,7 +21,8 @@ exist, read (and the source run skipped) when it does; ``--base-state FILE.npz``
 static equilibrium. Every ``2e-5`` of U each
 continuation records U, the slip area (fraction of bottom nodes in contact and faster than
 the recorder's slip threshold), the largest slip speed and F_T/F_N. Prints, per
-continuation, its wall time, its steps and the peak of F_T/F_N with its U, and, every
+continuation, its wall time, its steps (an adaptive one's: how many of them at the smallest
+step, and of those how many over a tolerance) and the peak of F_T/F_N with its U, and, every
 ``--every`` of U, one line with the three recorded values of each; ``--out`` writes them
 to ``OUT/<name>.npy`` (a ``/`` of the name written ``_``; columns U, slip fraction, largest slip speed, F_T/F_N).
 """
@@ -132,10 +133,12 @@ def main(argv=None) -> None:
         lp = sim.loop
         if fresh:
             set_state(lp, name, t0, saved)
-        rows, next_u, steps0 = [], a.u0, lp.steps
+        rows, next_u, steps0, smallest = [], a.u0, lp.steps, 0
+        adaptive = not name.startswith("explicit")
         wall = time.perf_counter()
         while lp.t * lp.v_rod < a.u1:
-            lp.advance(200 if name.startswith("explicit") else 1)
+            lp.advance(1 if adaptive else 200)
+            smallest += adaptive and lp.step_size == lp.dt
             u = lp.t * lp.v_rod
             if u >= next_u:
                 slipping = (lp.speed > threshold) & (lp.normal > 0)
@@ -144,8 +147,12 @@ def main(argv=None) -> None:
         rows = np.array(rows)
         series[name] = rows
         peak = int(np.argmax(rows[:, 3]))
-        print(f"{name:>12}: {time.perf_counter() - wall:7.1f} s, {lp.steps - steps0} steps, "
-              f"peak F_T/F_N {rows[peak, 3]:.4f} at U = {rows[peak, 0]:.5f}", flush=True)
+        at_smallest = (f" ({smallest} at the smallest step, "
+                       f"{lp.over_tolerance_at_smallest} of them over a tolerance)"
+                       if adaptive else "")
+        print(f"{name:>12}: {time.perf_counter() - wall:7.1f} s, {lp.steps - steps0} steps"
+              f"{at_smallest}, peak F_T/F_N {rows[peak, 3]:.4f} at U = {rows[peak, 0]:.5f}",
+              flush=True)
         if a.out is not None:
             a.out.mkdir(parents=True, exist_ok=True)
             np.save(a.out / f"{name.replace('/', '_')}.npy", rows)
