@@ -18,7 +18,7 @@ step at ``F`` times the usual one (the explicit stable step), e.g. ``tol2.5e-4/f
 ``--state FILE.npz`` keeps the common state: made and written when the file does not
 exist, read (and the source run skipped) when it does; ``--base-state FILE.npz`` (a
 ``--state`` file of an earlier U) starts the source run from that state instead of the
-static equilibrium. Every ``2e-5`` of U each
+static equilibrium. Every ``--record-du`` of U (default ``2e-5``) each
 continuation records U, the slip area (fraction of bottom nodes in contact and faster than
 the recorder's slip threshold), the largest slip speed and F_T/F_N. Prints, per
 continuation, its wall time, its steps (an adaptive one's: how many of them at the smallest
@@ -41,7 +41,6 @@ from skfric.stepping.static import static_equilibrium
 from skfric.symmetry import mirrored_mesh
 
 STATE = ("u", "v", "rod_u0", "normal", "traction", "speed", "law_state")
-RECORD_DU = 2e-5
 
 
 def continuation(params, name: str, mesh: str):
@@ -90,6 +89,7 @@ def main(argv=None) -> None:
     ap.add_argument("--u1", type=float, default=0.0325, help="U the continuations end at")
     ap.add_argument("--runs", nargs="+", default=["adaptive", "explicit"])
     ap.add_argument("--every", type=float, default=4e-4, help="U between printed lines")
+    ap.add_argument("--record-du", type=float, default=2e-5, help="U between records")
     ap.add_argument("--out", type=Path, help="folder for the recorded series")
     ap.add_argument("--source", choices=("adaptive", "explicit"), default="adaptive",
                     help="the integrator that makes the common state")
@@ -135,15 +135,17 @@ def main(argv=None) -> None:
             set_state(lp, name, t0, saved)
         rows, next_u, steps0, smallest = [], a.u0, lp.steps, 0
         adaptive = not name.startswith("explicit")
+        # the explicit loop's steps between two looks at its U: at most half a record
+        chunk = max(1, min(200, int(0.5 * a.record_du / (lp.v_rod * lp.dt))))
         wall = time.perf_counter()
         while lp.t * lp.v_rod < a.u1:
-            lp.advance(1 if adaptive else 200)
+            lp.advance(1 if adaptive else chunk)
             smallest += adaptive and lp.step_size == lp.dt
             u = lp.t * lp.v_rod
             if u >= next_u:
                 slipping = (lp.speed > threshold) & (lp.normal > 0)
                 rows.append((u, slipping.mean(), lp.speed.max(), lp.rod_force.sum() / f_n))
-                next_u += RECORD_DU
+                next_u += a.record_du
         rows = np.array(rows)
         series[name] = rows
         peak = int(np.argmax(rows[:, 3]))
