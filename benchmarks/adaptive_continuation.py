@@ -12,8 +12,12 @@ forces, law state, time), and continues it to ``--u1`` with each of ``--runs``:
 ``adaptive`` (the same loop), ``tolX`` (a new adaptive loop at tolerance X), ``dtmaxX``
 (at the default tolerance with the step capped at X) and ``explicit`` (the explicit loop;
 its velocity is taken as the state's; ``explicitX``: at ``X`` times the stable step, the
-default 0.9); an adaptive name may end in ``/floorF``, which puts the ladder's smallest
-step at ``F`` times the usual one (the explicit stable step), e.g. ``tol2.5e-4/floor0.25``. ``--mesh mirrored`` runs them all on the mirror-symmetric whole mesh
+default 0.9). Options follow a name after ``/``: ``floorF`` (adaptive runs) puts the
+ladder's smallest step at ``F`` times the usual one (the explicit stable step), e.g.
+``tol2.5e-4/floor0.25``; ``kickE[@S]`` adds normal random velocities of ``E v_rod``
+(seed ``S``, default 0) to every DOF of the common state, e.g. ``explicit/kick1e-6@1``:
+how far a perturbation of the interface solve's own size moves the result.
+``--mesh mirrored`` runs them all on the mirror-symmetric whole mesh
 (:func:`skfric.symmetry.mirrored_mesh`, the explicit loop with its CSR operator).
 ``--state FILE.npz`` keeps the common state: made and written when the file does not
 exist, read (and the source run skipped) when it does; ``--base-state FILE.npz`` (a
@@ -43,8 +47,26 @@ from skfric.symmetry import mirrored_mesh
 STATE = ("u", "v", "rod_u0", "normal", "traction", "speed", "law_state")
 
 
+def split_name(name: str) -> tuple[str, dict]:
+    """A run's name, ``base/option.../``: its base and its options (``floor``: float,
+    ``kick``: (float, int) for ``kickE@S``)."""
+    base, *parts = name.split("/")
+    options = {}
+    for part in parts:
+        if part.startswith("floor") and not base.startswith("explicit"):
+            options["floor"] = float(part[5:])
+        elif part.startswith("kick"):
+            size, _, seed = part[4:].partition("@")
+            options["kick"] = (float(size), int(seed or 0))
+        else:
+            raise SystemExit(f"--runs: {name!r}: {part!r} is not floorF (adaptive runs) or "
+                             "kickE[@S]")
+    return base, options
+
+
 def continuation(params, name: str, mesh: str):
     """The simulation that continues the state as ``name`` says, on the ``mesh``."""
+    name, options = split_name(name)
     block = None
     if mesh == "mirrored":
         block = mirrored_mesh(params.geometry, params.loading)
@@ -54,16 +76,15 @@ def continuation(params, name: str, mesh: str):
             numerics["numerics__operator"] = "csr"
         return Simulation(params.replace(**numerics), block=block)
     numerics = {"numerics__integrator": "adaptive"}
-    name, _, floor = name.partition("/floor")
-    if floor:  # the ladder starts at the loop's step, safety x the stable one
-        numerics["numerics__safety"] = 0.9 * float(floor)
+    if "floor" in options:  # the ladder starts at the loop's step, safety x the stable one
+        numerics["numerics__safety"] = 0.9 * options["floor"]
     if name.startswith("tol"):
         numerics["numerics__tol"] = float(name[3:])
     elif name.startswith("dtmax"):
         numerics["numerics__dt_max"] = float(name[5:])
     elif name != "adaptive":
-        raise SystemExit(f"--runs: {name!r} is not adaptive, tolX, dtmaxX (each with an "
-                         "optional /floorF), explicit or explicitX")
+        raise SystemExit(f"--runs: {name!r} is not adaptive, tolX, dtmaxX, explicit or "
+                         "explicitX")
     return Simulation(params.replace(**numerics), block=block)
 
 
@@ -74,10 +95,15 @@ def read_state(path: Path) -> tuple[float, dict]:
 
 
 def set_state(loop, name: str, t: float, saved: dict) -> None:
-    """Put the state ``saved`` at time ``t`` into the loop of the run ``name``."""
+    """Put the state ``saved`` at time ``t`` into the loop of the run ``name`` (with its
+    kick: normal random velocities of E v_rod, seeded by S, added to every DOF)."""
     for k, value in saved.items():
         getattr(loop, k)[...] = value
     loop.t = t
+    kick = split_name(name)[1].get("kick")
+    if kick is not None:
+        size, seed = kick
+        loop.v += size * loop.v_rod * np.random.default_rng(seed).standard_normal(loop.v.size)
     if name.startswith("explicit"):  # its work arrays as a step would leave them
         loop.work[0][:] = loop.matrices.K @ loop.u
         loop.work[1][:] = loop.matrices.C @ loop.v
