@@ -26,9 +26,10 @@ static equilibrium. Every ``--record-du`` of U (default ``2e-5``) each
 continuation records U, the slip area (fraction of bottom nodes in contact and faster than
 the recorder's slip threshold), the largest slip speed and F_T/F_N. Prints, per
 continuation, its wall time, its steps (an adaptive one's: how many of them at the smallest
-step, and of those how many over a tolerance) and the peak of F_T/F_N with its U, and, every
-``--every`` of U, one line with the three recorded values of each; ``--out`` writes them
-to ``OUT/<name>.npy`` (a ``/`` of the name written ``_``; columns U, slip fraction, largest slip speed, F_T/F_N).
+step, and of those how many over a tolerance; the nodes held at the law's jump) and the
+peak of F_T/F_N with its U, and, every ``--every`` of U, one line with the three recorded
+values of each; ``--out`` writes them to ``OUT/<name>.npy`` (a ``/`` of the name written
+``_``; columns U, slip fraction, largest slip speed, F_T/F_N).
 """
 
 from __future__ import annotations
@@ -176,7 +177,8 @@ def main(argv=None) -> None:
         series[name] = rows
         peak = int(np.argmax(rows[:, 3]))
         at_smallest = (f" ({smallest} at the smallest step, "
-                       f"{lp.over_tolerance_at_smallest} of them over a tolerance)"
+                       f"{lp.over_tolerance_at_smallest} of them over a tolerance; "
+                       f"{lp.held_at_jumps} nodes held at the law's jump)"
                        if adaptive else "")
         print(f"{name:>12}: {time.perf_counter() - wall:7.1f} s, {lp.steps - steps0} steps"
               f"{at_smallest}, peak F_T/F_N {rows[peak, 3]:.4f} at U = {rows[peak, 0]:.5f}",
