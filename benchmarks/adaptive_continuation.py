@@ -15,8 +15,10 @@ its velocity is taken as the state's; ``explicitX``: at ``X`` times the stable s
 default 0.9). Options follow a name after ``/``: ``floorF`` (adaptive runs) puts the
 ladder's smallest step at ``F`` times the usual one (the explicit stable step), e.g.
 ``tol2.5e-4/floor0.25``; ``kickE[@S]`` adds normal random velocities of ``E v_rod``
-(seed ``S``, default 0) to every DOF of the common state, e.g. ``explicit/kick1e-6@1``:
-how far a perturbation of the interface solve's own size moves the result.
+(seed ``S``, default 0) to every DOF of the common state, e.g. ``explicit/kick1e-6@1``
+(a perturbation of the interface solve's own size), and ``nudgeE[@S]`` normal random
+displacements of ``E P_ext H / E_Young`` to every x and y DOF, e.g.
+``explicit/nudge2.5e-4`` (of the size of the adaptive loop's tolerance per step).
 ``--mesh mirrored`` runs them all on the mirror-symmetric whole mesh
 (:func:`skfric.symmetry.mirrored_mesh`, the explicit loop with its CSR operator).
 ``--state FILE.npz`` keeps the common state: made and written when the file does not
@@ -50,18 +52,19 @@ STATE = ("u", "v", "rod_u0", "normal", "traction", "speed", "law_state")
 
 def split_name(name: str) -> tuple[str, dict]:
     """A run's name, ``base/option.../``: its base and its options (``floor``: float,
-    ``kick``: (float, int) for ``kickE@S``)."""
+    ``kick``, ``nudge``: (float, int) for ``kickE@S``, ``nudgeE@S``)."""
     base, *parts = name.split("/")
     options = {}
     for part in parts:
         if part.startswith("floor") and not base.startswith("explicit"):
             options["floor"] = float(part[5:])
-        elif part.startswith("kick"):
-            size, _, seed = part[4:].partition("@")
-            options["kick"] = (float(size), int(seed or 0))
+        elif part.startswith(("kick", "nudge")):
+            key = "kick" if part.startswith("kick") else "nudge"
+            size, _, seed = part[len(key):].partition("@")
+            options[key] = (float(size), int(seed or 0))
         else:
             raise SystemExit(f"--runs: {name!r}: {part!r} is not floorF (adaptive runs) or "
-                             "kickE[@S]")
+                             "kickE[@S] or nudgeE[@S]")
     return base, options
 
 
@@ -95,16 +98,21 @@ def read_state(path: Path) -> tuple[float, dict]:
         return float(data["t"]), {k: data[k] for k in STATE}
 
 
-def set_state(loop, name: str, t: float, saved: dict) -> None:
+def set_state(loop, name: str, t: float, saved: dict, length: float) -> None:
     """Put the state ``saved`` at time ``t`` into the loop of the run ``name`` (with its
-    kick: normal random velocities of E v_rod, seeded by S, added to every DOF)."""
+    kick: normal random velocities of E v_rod, seeded by S, added to every DOF; its nudge:
+    displacements of E ``length`` to every x and y DOF)."""
     for k, value in saved.items():
         getattr(loop, k)[...] = value
     loop.t = t
-    kick = split_name(name)[1].get("kick")
-    if kick is not None:
-        size, seed = kick
+    options = split_name(name)[1]
+    if "kick" in options:
+        size, seed = options["kick"]
         loop.v += size * loop.v_rod * np.random.default_rng(seed).standard_normal(loop.v.size)
+    if "nudge" in options:
+        size, seed = options["nudge"]
+        xy = np.arange(loop.u.size) % 3 != 2
+        loop.u[xy] += size * length * np.random.default_rng(seed).standard_normal(xy.sum())
     if name.startswith("explicit"):  # its work arrays as a step would leave them
         loop.work[0][:] = loop.matrices.K @ loop.u
         loop.work[1][:] = loop.matrices.C @ loop.v
@@ -130,6 +138,8 @@ def main(argv=None) -> None:
                     help="npz file of an earlier state the source run starts from")
     a = ap.parse_args(argv)
     params = presets.preset(L=a.L, W=a.W, p_ext=a.p_ext).replace(numerics__relax="static")
+    # the displacement scale P_ext H / E of the tolerances and of a nudge
+    length = params.loading.p_ext * params.geometry.H / params.material.E
     first = None
     if a.state is not None and a.state.exists():
         t0, saved = read_state(a.state)
@@ -142,7 +152,7 @@ def main(argv=None) -> None:
             loop.start_from(state.u, state.normal)
         else:
             t_base, base = read_state(a.base_state)
-            set_state(loop, a.source, t_base, base)
+            set_state(loop, a.source, t_base, base, length)
         while loop.t * loop.v_rod < a.u0:
             loop.advance(200 if a.source.startswith("explicit") else 1)
         saved = {k: getattr(loop, k).copy() for k in STATE}
@@ -159,7 +169,7 @@ def main(argv=None) -> None:
         sim = continuation(params, name, a.mesh) if fresh else first
         lp = sim.loop
         if fresh:
-            set_state(lp, name, t0, saved)
+            set_state(lp, name, t0, saved, length)
         rows, next_u, steps0, smallest = [], a.u0, lp.steps, 0
         adaptive = not name.startswith("explicit")
         # the explicit loop's steps between two looks at its U: at most half a record
