@@ -1,13 +1,16 @@
-"""The accuracy benchmark picks the right explicit reference from its stored records.
+"""The benchmarks' bookkeeping: references, pairings and perturbations.
 
 ``benchmarks/adaptive_vs_explicit.py`` compares runs with an explicit record of the same
 case, dx and U; since explicit runs at other steps (``--explicit-safety``) are stored in
 the same files, a wrong choice would silently measure a table against the wrong run.
+``benchmarks/adaptive_continuation.py`` perturbs a common state as a run's name says; a
+perturbation of the wrong size or components would measure the wrong sensitivity.
 """
 
 import importlib.util
 import json
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -93,3 +96,30 @@ def test_the_precursor_area_is_interpolated_to_the_speed_crossing():
     assert (before, after) == (0.3, 0.4)
     assert area == pytest.approx(0.35, rel=1e-12)
     assert module.area_at_crossing(series, Event, 1.0, 2.0) is None
+
+
+def test_a_continuation_perturbs_the_state_as_its_name_says():
+    """``nudgeE@S`` adds ``E`` times the displacement scale to every x and y DOF (none to
+    z), ``kickE@S`` ``E v_rod`` to every velocity, each with its own seed; ``floorF``
+    belongs to adaptive runs only."""
+    cont = _benchmark("adaptive_continuation")
+    assert cont.split_name("tol2.5e-4/floor0.25") == ("tol2.5e-4", {"floor": 0.25})
+    assert cont.split_name("explicit/nudge2.5e-4@3") == ("explicit", {"nudge": (2.5e-4, 3)})
+    assert cont.split_name("explicit0.45/kick1e-6") == ("explicit0.45", {"kick": (1e-6, 0)})
+    with pytest.raises(SystemExit, match="floorF"):
+        cont.split_name("explicit/floor0.5")
+
+    def perturbed(name):  # a loop's state after set_state of zero velocities, unit u
+        loop = SimpleNamespace(u=np.zeros(3000), v=np.zeros(3000), v_rod=2e-5, t=0.0)
+        cont.set_state(loop, name, 5.0, {"u": np.ones(3000), "v": np.zeros(3000)},
+                       length=0.006)
+        assert loop.t == 5.0
+        return loop.u - 1.0, loop.v
+
+    du, dv = perturbed("tol1e-3/nudge1e-3@1")
+    assert np.all(du[2::3] == 0.0) and np.all(dv == 0.0)
+    assert np.std(np.concatenate([du[0::3], du[1::3]])) == pytest.approx(6e-6, rel=0.1)
+    du, dv = perturbed("tol1e-3/kick1e-2@1")
+    assert np.all(du == 0.0) and np.std(dv) == pytest.approx(2e-7, rel=0.1)
+    assert not np.array_equal(perturbed("tol1e-3/nudge1e-3@2")[0],
+                              perturbed("tol1e-3/nudge1e-3@1")[0])
