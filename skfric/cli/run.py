@@ -120,8 +120,12 @@ def _report(result, out: Path, wall: float, adaptive: bool) -> None:
     figures = "ratio_vs_U.png"
     if adaptive:
         st = s["integrator_stats"]
+        # steps whose error the loop could not control: taken at the smallest step anyway
+        over = st["over_tolerance_at_smallest"]
+        unchecked = f", {over} at the smallest step over a tolerance" if over else ""
         print(f"adaptive steps: {st['rejected']} rejected ({st['rejected_interface']} by the "
-              f"interface solve), {st['setups']} factorisations in {st['setup_s']:.1f} s")
+              f"interface solve){unchecked}, {st['setups']} factorisations in "
+              f"{st['setup_s']:.1f} s")
         figures += ", step_vs_U.png"
     print(f"wrote {out}/summary.json, timeseries.npz, interface.npz, {figures}")
 
