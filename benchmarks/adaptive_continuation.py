@@ -51,7 +51,7 @@ STATE = ("u", "v", "rod_u0", "normal", "traction", "speed", "law_state")
 
 
 def split_name(name: str) -> tuple[str, dict]:
-    """A run's name, ``base/option.../``: its base and its options (``floor``: float,
+    """A run's name, ``base/option/...``: its base and its options (``floor``: float,
     ``kick``, ``nudge``: (float, int) for ``kickE@S``, ``nudgeE@S``)."""
     base, *parts = name.split("/")
     options = {}
