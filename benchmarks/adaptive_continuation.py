@@ -29,9 +29,9 @@ continuation records U, the slip area (fraction of bottom nodes in contact and f
 the recorder's slip threshold), the largest slip speed and F_T/F_N. Prints, per
 continuation, its wall time, its steps (an adaptive one's: how many of them at the smallest
 step, and of those how many over a tolerance; the nodes held at the law's jump) and the
-peak of F_T/F_N with its U, and, every ``--every`` of U, one line with the three recorded
-values of each; ``--out`` writes them to ``OUT/<name>.npy`` (a ``/`` of the name written
-``_``; columns U, slip fraction, largest slip speed, F_T/F_N).
+peak of F_T/F_N after the first record with its U, and, every ``--every`` of U, one line
+with the three recorded values of each; ``--out`` writes them to ``OUT/<name>.npy`` (a
+``/`` of the name written ``_``; columns U, slip fraction, largest slip speed, F_T/F_N).
 """
 
 from __future__ import annotations
@@ -185,7 +185,9 @@ def main(argv=None) -> None:
                 next_u += a.record_du
         rows = np.array(rows)
         series[name] = rows
-        peak = int(np.argmax(rows[:, 3]))
+        # the first record can hold a nudge's elastic transient at the rod (an adaptive
+        # loop records after one step): the peak is that of the later records
+        peak = 1 + int(np.argmax(rows[1:, 3])) if len(rows) > 1 else 0
         at_smallest = (f" ({smallest} at the smallest step, "
                        f"{lp.over_tolerance_at_smallest} of them over a tolerance; "
                        f"{lp.held_at_jumps} nodes held at the law's jump)"
