@@ -52,27 +52,31 @@ CASES = {
 
 
 def bulk_events(summary: dict) -> list[dict]:
-    """``mu_m``, ``U_peak``, ``area_c`` and ``ratio_min`` of each bulk event of a run."""
-    return [{k: e[k] for k in ("mu_m", "U_peak", "area_c", "ratio_min")}
+    """``mu_m``, ``U_peak``, ``area_c``, ``area_c_crossing`` and ``ratio_min`` of each bulk
+    event of a run."""
+    return [{k: e[k] for k in ("mu_m", "U_peak", "area_c", "area_c_crossing", "ratio_min")}
             for e in summary["events"] if e["bulk"]]
 
 
 def run_case(name: str, integrator: str, tol: float | None, u_end: float,
-             dx: float | None, runs: Path | None, safety: float | None = None) -> dict:
+             dx: float | None, runs: Path | None, safety: float | None = None,
+             record_du: float | None = None) -> dict:
     """One run; its figures as a JSON-ready record (``safety``: the explicit step as a
-    fraction of the stable one, None for the default)."""
+    fraction of the stable one, ``record_du``: U between records; None for the defaults)."""
     case = dict(CASES[name])
     dx = case.pop("dx", 0.1) if dx is None else dx
     rod_side = case.pop("rod_side", None)
     # the mesh and the rod change together (the preset's rod, 0.1 H, needs dx <= 0.1 H)
     params = preset(**case, u_end=u_end).replace(
-        geometry__dx=dx, loading__rod_side=rod_side, numerics__relax="static")
+        geometry__dx=dx, loading__rod_side=rod_side, numerics__relax="static",
+        numerics__record_du=record_du)
     if integrator == "adaptive":
         params = params.replace(numerics__integrator="adaptive", numerics__tol=tol)
     if safety is not None:
         params = params.replace(numerics__safety=safety)
     dx = params.geometry.dx
-    label = f"{integrator}{tol or ''}" + ("" if safety is None else f"_safety{safety:g}")
+    label = (f"{integrator}{tol or ''}" + ("" if safety is None else f"_safety{safety:g}")
+             + ("" if record_du is None else f"_records{record_du:g}"))
     out = None if runs is None else runs / f"{name}_dx{dx:g}_{label}"
     t0 = time.perf_counter()
     result = skfric.Simulation(params).run(out=out, threads=1)
@@ -80,7 +84,7 @@ def run_case(name: str, integrator: str, tol: float | None, u_end: float,
     return {"case": name, "dx": dx, "u_end": u_end, "integrator": integrator, "tol": tol,
             "wall_s": time.perf_counter() - t0, "steps": s["steps"],
             "bulk": bulk_events(s), "integrator_stats": s["integrator_stats"],
-            "status": s["status"], "safety": params.numerics.safety}
+            "status": s["status"], "safety": params.numerics.safety, "record_du": record_du}
 
 
 def compare(record: dict, reference: dict | None) -> str:
@@ -91,12 +95,17 @@ def compare(record: dict, reference: dict | None) -> str:
         text = (f"{record['case']:>18} {record['integrator']:>9} {setting:>7} "
                 f"#{k + 1}  mu_M {ev['mu_m']:.4f}  U {ev['U_peak']:.5f}  "
                 f"A_c/A0 {ev['area_c']:.3f}  min {ev['ratio_min']:.4f}")
+        if ev.get("area_c_crossing") is not None:
+            text += f"  A_c/A0 at v_quasi {ev['area_c_crossing']:.3f}"
         if reference is not None and k < len(reference["bulk"]):
             ref = reference["bulk"][k]
             text += (f"   d mu_M {100 * (ev['mu_m'] / ref['mu_m'] - 1):+.2f} %"
                      f"  d U {100 * (ev['U_peak'] / ref['U_peak'] - 1):+.2f} %"
                      f"  d A_c {ev['area_c'] - ref['area_c']:+.3f}"
                      f"  d min {ev['ratio_min'] - ref['ratio_min']:+.4f}")
+            crossing = (ev.get("area_c_crossing"), ref.get("area_c_crossing"))
+            if None not in crossing:  # records before it, or no crossing of v_quasi
+                text += f"  d A_c at v_quasi {crossing[0] - crossing[1]:+.3f}"
         lines.append(text)
     speed = "" if reference is None else f"  ({reference['wall_s'] / record['wall_s']:.1f}x)"
     lines.append(f"{record['case']:>18} {record['integrator']:>9} {setting:>7} "
@@ -114,6 +123,8 @@ def main(argv=None) -> None:
                     help="explicit runs at these fractions of the stable step, compared "
                          "with the reference")
     ap.add_argument("--u-end", type=float, default=0.07)
+    ap.add_argument("--record-du", type=float, default=None,
+                    help="U between records (default dx/5000; A_c/A_0 wants ~dx/100000)")
     ap.add_argument("--dx", type=float, default=None,
                     help="cube side (default: the case's, else 0.1)")
     ap.add_argument("--skip-explicit", action="store_true",
@@ -143,21 +154,25 @@ def main(argv=None) -> None:
         for record in _records(a.show):
             if record["integrator"] == "adaptive" or _safety_label(record):
                 print(compare(record, _reference(earlier, record["case"], record["dx"],
-                                                 record["u_end"], a.reference_safety)))
+                                                 record["u_end"], a.reference_safety,
+                                                 record.get("record_du"))))
         return
     for name in a.case:
         reference = None
         if a.skip_explicit:
             dx = a.dx if a.dx is not None else CASES[name].get("dx", 0.1)
-            reference = _reference(earlier, name, dx, a.u_end)
+            reference = _reference(earlier, name, dx, a.u_end, record_du=a.record_du)
         else:
-            reference = run_case(name, "explicit", None, a.u_end, a.dx, a.runs)
+            reference = run_case(name, "explicit", None, a.u_end, a.dx, a.runs,
+                                 record_du=a.record_du)
             _emit(reference, None, a.out)
         for safety in a.explicit_safety:
-            _emit(run_case(name, "explicit", None, a.u_end, a.dx, a.runs, safety), reference,
+            _emit(run_case(name, "explicit", None, a.u_end, a.dx, a.runs, safety,
+                           a.record_du), reference,
                   a.out)
         for tol in a.tol:
-            _emit(run_case(name, "adaptive", tol, a.u_end, a.dx, a.runs), reference, a.out)
+            _emit(run_case(name, "adaptive", tol, a.u_end, a.dx, a.runs,
+                           record_du=a.record_du), reference, a.out)
 
 
 def halvings(records: list[dict]) -> list[str]:
@@ -190,12 +205,14 @@ def _records(paths: list[Path]) -> list[dict]:
 
 
 def _reference(records: list[dict], name: str, dx: float, u_end: float,
-               safety: float | None = None) -> dict | None:
+               safety: float | None = None, record_du: float | None = None) -> dict | None:
     """The last explicit record of the case at ``dx`` to ``u_end`` at ``safety`` times the
-    stable step (None: the default), None if there is none."""
+    stable step, with records ``record_du`` apart (None: the defaults), None if there is
+    none."""
     wanted = skfric.Numerics().safety if safety is None else safety
     found = [r for r in records if r["integrator"] == "explicit" and r["case"] == name
-             and r["dx"] == dx and r["u_end"] == u_end and _step_of(r) == wanted]
+             and r["dx"] == dx and r["u_end"] == u_end and _step_of(r) == wanted
+             and r.get("record_du") == record_du]
     return found[-1] if found else None
 
 

@@ -16,6 +16,12 @@ slip speed) is split into stick-slip cycles at the drops of ``F_T/F_N``:
   around the fastest record of the event; before it the interface is quasi-static. The
   **critical area** ``A_c`` is the largest precursor area of the cycle's quasi-static records
   (Fig. 3(b): ``A`` creeps up with ``U`` until its propagation suddenly speeds up);
+* at the end of a precursor phase ``A`` grows by several nodes per record while the largest
+  slip speed passes ``v_quasi``, so ``A_c`` depends on where the last quasi-static record
+  happens to fall; ``A_c`` **at the crossing** is the slip area interpolated to where the
+  largest slip speed first exceeds ``v_quasi`` after the ``A_c`` record (linear in
+  ``log`` speed between the two records around it), which does not depend on the record
+  phase to that order;
 * the **stationary** ``mu_M`` (and ``A_c``) is the mean over the bulk events once they
   repeat: the first cycle starts from the relaxed state (no traction at the interface), so it
   is never part of it; the later bulk events count from the first one after which all lie
@@ -82,6 +88,9 @@ class Event:
         Record where ``A_c`` is reached.
     U_c : float
         Rod displacement at ``i_c``.
+    area_c_crossing : float
+        ``A/A_0`` where the largest slip speed first exceeds ``v_quasi`` after ``i_c``
+        (interpolated; see the module's docstring); NaN when it does not before ``i_min``.
     """
 
     cycle: int
@@ -100,15 +109,41 @@ class Event:
     area_c: float
     i_c: int
     U_c: float
+    area_c_crossing: float
 
     def as_dict(self) -> dict:
-        """JSON-ready dictionary (plain ints, floats and bools)."""
+        """JSON-ready dictionary (plain ints, floats and bools; None for NaN)."""
         out = {}
         for f in dataclasses.fields(self):
             v = getattr(self, f.name)
             out[f.name] = bool(v) if isinstance(v, (bool, np.bool_)) else (
-                int(v) if isinstance(v, (int, np.integer)) else float(v))
+                int(v) if isinstance(v, (int, np.integer)) else _finite_or_none(v))
         return out
+
+
+def _finite_or_none(value) -> float | None:
+    value = float(value)
+    return value if np.isfinite(value) else None
+
+
+def area_at_crossing(area: np.ndarray, speed: np.ndarray, first: int, stop: int,
+                     v_quasi: float) -> float:
+    """The slip area interpolated to where ``speed`` first exceeds ``v_quasi`` in records
+    ``first..stop - 1``: linear in ``log(speed)`` between the record before and the one
+    after (linear in ``speed`` where the one before has no slip speed). NaN when the speed
+    stays at or below ``v_quasi``; ``area[first]`` when it already exceeds it there."""
+    above = np.flatnonzero(speed[first:stop] > v_quasi)
+    if above.size == 0:
+        return float("nan")
+    j = first + int(above[0])
+    if j == first:
+        return float(area[j])
+    i = j - 1
+    if speed[i] > 0:
+        w = np.log(v_quasi / speed[i]) / np.log(speed[j] / speed[i])
+    else:
+        w = v_quasi / speed[j]
+    return float(area[i] + w * (area[j] - area[i]))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -174,6 +209,7 @@ class EventAnalysis:
             "n_bulk": len(bulk),
             "mu_m_bulk": [e.mu_m for e in bulk],
             "A_c_over_A0": [e.area_c for e in bulk],
+            "A_c_crossing_over_A0": [_finite_or_none(e.area_c_crossing) for e in bulk],
             "stationary": st is not None,
             "mu_m_stationary": None if st is None else st.mu_m,
             "mu_m_stationary_std": None if st is None else st.mu_m_std,
@@ -278,7 +314,8 @@ def analyse_series(series: dict, area0: float, v_quasi: float, drop: float = DEF
             ratio_min=float(ratio[im]), drop=float(ratio[ip] - ratio[im]), U_min=float(U[im]),
             bulk=bool(np.any(fraction[bulk_window] >= BULK_FRACTION)),
             max_slip_fraction=float(fraction[bulk_window].max()),
-            area_c=float(area[ic]), i_c=ic, U_c=float(U[ic])))
+            area_c=float(area[ic]), i_c=ic, U_c=float(U[ic]),
+            area_c_crossing=area_at_crossing(area, speed, ic, im + 1, v_quasi)))
         start = im
     settings = {"drop": float(drop), "v_quasi": float(v_quasi),
                 "stationary_tol": float(stationary_tol)}
@@ -340,7 +377,8 @@ def summary_entries(result, **settings) -> dict:
     """The entries to merge into ``summary.json``: ``result.summary.update(summary_entries(r))``.
 
     Keys: ``events`` (one dict per event, see :class:`Event`), ``n_events``, ``n_bulk``,
-    ``mu_m_bulk``, ``A_c_over_A0`` (per bulk event), ``stationary``, ``mu_m_stationary``,
+    ``mu_m_bulk``, ``A_c_over_A0`` and ``A_c_crossing_over_A0`` (per bulk event; the
+    latter None where the speed never crosses ``v_quasi``), ``stationary``, ``mu_m_stationary``,
     ``mu_m_stationary_std``, ``A_c_stationary``, ``A_c_stationary_std``,
     ``stationary_cycles``, ``event_settings``. Keyword arguments go to :func:`analyse`.
     """
@@ -405,5 +443,6 @@ def snapshot_targets(analysis: EventAnalysis, event: Event | None = None) -> dic
 
 
 __all__ = ["Event", "EventAnalysis", "Stationary", "analyse", "analyse_series",
-           "summary_entries", "annotate", "precursor_area", "snapshot_targets", "default_v_quasi",
+           "summary_entries", "annotate", "precursor_area", "area_at_crossing",
+           "snapshot_targets", "default_v_quasi",
            "DEFAULT_DROP", "QUASI_OVER_VC", "QUASI_OVER_VROD", "DEFAULT_STATIONARY_TOL"]

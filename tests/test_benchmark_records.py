@@ -81,23 +81,6 @@ def test_the_halving_table_pairs_each_tolerance_with_its_half(bench):
     assert "tol 0.0005 -> 0.00025: d mu_M -0.07 %" in lines[1]
 
 
-def test_the_precursor_area_is_interpolated_to_the_speed_crossing():
-    """``benchmarks/precursor_area.py``: the largest slip speed goes 1e-5, 1e-4 across
-    ``v_quasi = 10**-4.5`` halfway in log speed, so the area is halfway between the two
-    records' (0.6 and 0.8: 0.7, over ``A_0 = 2``: 0.35); no crossing gives None."""
-    module = _benchmark("precursor_area")
-
-    class Event:
-        i_c = 1
-
-    series = {"max_slip_speed": np.array([1e-6, 2e-6, 1e-5, 1e-4, 1e-3]),
-              "slip_area": np.array([0.1, 0.5, 0.6, 0.8, 1.0])}
-    area, before, after = module.area_at_crossing(series, Event, 10 ** -4.5, 2.0)
-    assert (before, after) == (0.3, 0.4)
-    assert area == pytest.approx(0.35, rel=1e-12)
-    assert module.area_at_crossing(series, Event, 1.0, 2.0) is None
-
-
 def test_a_continuation_perturbs_the_state_as_its_name_says():
     """``nudgeE@S`` adds ``E`` times the displacement scale to every x and y DOF (none to
     z), ``kickE@S`` ``E v_rod`` to every velocity, each with its own seed; ``floorF``

@@ -102,6 +102,65 @@ def test_a_drifting_sequence_is_stationary_only_once_it_repeats():
     assert a.best_mu_m() == (0.33, pytest.approx(0.4), False)
 
 
+def test_the_area_at_the_crossing_is_interpolated_in_log_speed():
+    """The largest slip speed goes 1e-5, 1e-4 across ``v_quasi = 10**-4.5``: halfway in
+    log speed, so the area is halfway between the two records' (0.6 and 0.8); a speed that
+    never crosses gives NaN, one already above at the first record that record's area, and
+    a record before without any slip interpolates linearly in speed."""
+    speed = np.array([1e-6, 2e-6, 1e-5, 1e-4, 1e-3])
+    area = np.array([0.1, 0.5, 0.6, 0.8, 1.0])
+    assert events.area_at_crossing(area, speed, 1, 5, 10 ** -4.5) == pytest.approx(0.7,
+                                                                                  rel=1e-12)
+    assert np.isnan(events.area_at_crossing(area, speed, 1, 5, 1.0))
+    assert np.isnan(events.area_at_crossing(area, speed, 1, 3, 10 ** -4.5))  # stop exclusive
+    assert events.area_at_crossing(area, speed, 3, 5, 1e-5) == 0.8
+    assert events.area_at_crossing(area, np.array([0.0, 4e-5]), 0, 2, 1e-5) == \
+        pytest.approx(0.1 + 0.25 * 0.4, rel=1e-12)
+
+
+def _runaway(phase, area0=2.0, du=1e-4):
+    """One bulk slip whose precursor area grows linearly in log speed, ``0.12 A_0`` per
+    decade from 1e-7 (``0.24 A_0`` at ``V_QUASI = 1e-5``), the speed a decade every four
+    records; the records fall at ``U = du (k + phase)``."""
+    n = 24
+    U = du * (np.arange(n) + phase)
+    log_speed = -7.0 + U / (4 * du)
+    contact = 0.9 * area0
+    series = {"U": np.append(U, U[-1] + du * np.arange(1, 4)),
+              "ratio": np.append(0.2 + 10 * U, [0.05, 0.04, 0.04]),
+              "slip_area": np.append(0.12 * (log_speed + 7.0) * area0, [contact, contact, 0]),
+              "contact_area": np.full(n + 3, contact),
+              "max_slip_speed": np.append(10 ** log_speed, [1e-1, 1e-1, V_SLOW])}
+    series["t"] = series["U"] / 2e-5
+    return series
+
+
+def test_the_area_at_the_crossing_does_not_depend_on_the_record_phase():
+    """Shifting the records by a quarter and three quarters of their interval moves the
+    recorder's ``A_c`` (the last quasi-static record: 0.2175 and 0.2325) but not the area at
+    the crossing of ``v_quasi``, exact here (0.24) because the area is linear in log speed."""
+    found = []
+    for phase in (0.25, 0.75):
+        a = events.analyse_series(_runaway(phase), area0=2.0, v_quasi=V_QUASI)
+        (e,) = a.events
+        assert e.bulk
+        found.append((e.area_c, e.area_c_crossing))
+        assert a.summary()["A_c_crossing_over_A0"] == [pytest.approx(0.24, rel=1e-12)]
+    assert [f[0] for f in found] == pytest.approx([0.12 * 7.25 / 4, 0.12 * 7.75 / 4],
+                                                  rel=1e-12)
+    assert [f[1] for f in found] == pytest.approx([0.24, 0.24], rel=1e-12)
+
+
+def test_an_event_without_a_crossing_records_none():
+    """A drop without any fast record (too coarse a record): no crossing, None in JSON."""
+    series, _ = _sawtooth([(0.30, 0.10, 0.40, 60, "arrested")])
+    series["max_slip_speed"][:] = V_SLOW
+    a = events.analyse_series(series, area0=2.0, v_quasi=V_QUASI)
+    assert np.isnan(a.events[0].area_c_crossing)
+    assert a.events[0].as_dict()["area_c_crossing"] is None
+    json.dumps(a.summary(), allow_nan=False)
+
+
 def test_snapshot_targets_follow_the_paper_instants():
     series, expect = _sawtooth(CYCLES)
     a = events.analyse_series(series, 2.0, V_QUASI)
