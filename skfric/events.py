@@ -16,12 +16,16 @@ slip speed) is split into stick-slip cycles at the drops of ``F_T/F_N``:
   around the fastest record of the event; before it the interface is quasi-static. The
   **critical area** ``A_c`` is the largest precursor area of the cycle's quasi-static records
   (Fig. 3(b): ``A`` creeps up with ``U`` until its propagation suddenly speeds up);
-* at the end of a precursor phase ``A`` grows by several nodes per record while the largest
-  slip speed passes ``v_quasi``, so ``A_c`` depends on where the last quasi-static record
-  happens to fall; ``A_c`` **at the crossing** is the slip area interpolated to where the
-  largest slip speed first exceeds ``v_quasi`` after the ``A_c`` record (linear in
-  ``log`` speed between the two records around it), which does not depend on the record
-  phase to that order;
+* ``A_c`` **at the crossing** is the slip area interpolated to where the largest slip speed
+  first exceeds ``v_quasi`` after the ``A_c`` record (linear in ``log`` speed between the
+  two records around it): the area just before bulk sliding, the paper's definition. The
+  two differ where the cycle's largest quasi-static area comes from its early creep (on
+  L = W = 0.5 H at dx = H/10 the slip area is 0.49 early in the cycle and 0.40-0.44 when
+  the runaway starts) and where the records are too far apart: at the end of a precursor
+  phase ``A`` grows by several nodes per record of the default spacing ``dx/5000``, so
+  both values depend on where the records fall; with records ``dx/100000`` apart they are
+  resolved to about a node (``Numerics.record_du``; docs, "A_c/A_0 and the record
+  interval");
 * the **stationary** ``mu_M`` (and ``A_c``) is the mean over the bulk events once they
   repeat: the first cycle starts from the relaxed state (no traction at the interface), so it
   is never part of it; the later bulk events count from the first one after which all lie
