@@ -57,6 +57,32 @@ def test_records_without_a_safety_are_at_the_default_step(bench):
     assert bench._safety_label(_record("adaptive", 0.45, 1.0, tol=1e-3)) == ""
 
 
+def test_the_reference_has_the_same_record_spacing(bench):
+    """A_c/A_0 depends on the records' spacing: a run with records ``1e-6`` apart is
+    compared with the explicit run of the same spacing, a default one with a default one
+    (records stored before ``--record-du`` carry none: the default)."""
+    dense = dict(_record("explicit", 0.9, 2.0), record_du=1e-6)
+    records = [_record("explicit", 0.9, 1.0), dense]
+    assert bench._reference(records, "c", 0.1, 0.06)["bulk"][0]["mu_m"] == 1.0
+    assert bench._reference(records, "c", 0.1, 0.06, record_du=1e-6)["bulk"][0]["mu_m"] == 2.0
+    assert bench._reference(records, "c", 0.1, 0.06, record_du=2e-6) is None
+
+
+def test_the_stored_dense_records_are_pairs_at_the_same_spacing(bench):
+    """Every case of ``dense_records.jsonl`` has an explicit and an adaptive run with the
+    same records, each bulk slip with both A_c/A_0 (the docs' table)."""
+    records = [json.loads(line) for line in open(RESULTS / "dense_records.jsonl")]
+    for r in records:
+        if r["integrator"] == "adaptive":
+            ref = bench._reference(records, r["case"], r["dx"], r["u_end"],
+                                   record_du=r["record_du"])
+            assert ref is not None and r["record_du"] <= r["dx"] / 50000  # 10x the default
+            assert len(ref["bulk"]) == len(r["bulk"])
+            assert all(e["area_c_crossing"] is not None for e in r["bulk"] + ref["bulk"])
+    assert {r["case"] for r in records} == {"small", "L0.5_W0.5_P0.006", "L1_W1_P0.012",
+                                            "L1_W1_P0.004", "L4_W1_P0.006", "default"}
+
+
 def test_the_stored_half_step_records_are_at_half_the_step():
     """Every record of the half-step file ran at 0.45 of the stable step, so that the docs'
     table of the reference's own step is what its title says."""
