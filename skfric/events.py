@@ -160,6 +160,8 @@ class Stationary:
         Mean and standard deviation of ``mu_M`` over the stationary bulk events.
     area_c, area_c_std : float
         Same for ``A_c/A_0``.
+    area_c_crossing : float
+        Mean ``A_c/A_0`` at the crossing of ``v_quasi`` (NaN when an event lacks it).
     cycles : tuple of int
         The cycles (``Event.cycle``) averaged.
     """
@@ -168,6 +170,7 @@ class Stationary:
     mu_m_std: float
     area_c: float
     area_c_std: float
+    area_c_crossing: float
     cycles: tuple[int, ...]
 
 
@@ -219,6 +222,8 @@ class EventAnalysis:
             "mu_m_stationary_std": None if st is None else st.mu_m_std,
             "A_c_stationary": None if st is None else st.area_c,
             "A_c_stationary_std": None if st is None else st.area_c_std,
+            "A_c_crossing_stationary": None if st is None else _finite_or_none(
+                st.area_c_crossing),
             "stationary_cycles": [] if st is None else list(st.cycles),
             "event_settings": dict(self.settings),
         }
@@ -335,8 +340,10 @@ def _stationary(events, tol) -> Stationary | None:
         mu = np.array([e.mu_m for e in tail])
         if np.all(np.abs(mu - mu.mean()) <= tol):
             ac = np.array([e.area_c for e in tail])
+            crossing = np.array([e.area_c_crossing for e in tail])
             return Stationary(mu_m=float(mu.mean()), mu_m_std=float(mu.std()),
                               area_c=float(ac.mean()), area_c_std=float(ac.std()),
+                              area_c_crossing=float(crossing.mean()),
                               cycles=tuple(e.cycle for e in tail))
     return None
 
@@ -384,6 +391,7 @@ def summary_entries(result, **settings) -> dict:
     ``mu_m_bulk``, ``A_c_over_A0`` and ``A_c_crossing_over_A0`` (per bulk event; the
     latter None where the speed never crosses ``v_quasi``), ``stationary``, ``mu_m_stationary``,
     ``mu_m_stationary_std``, ``A_c_stationary``, ``A_c_stationary_std``,
+    ``A_c_crossing_stationary``,
     ``stationary_cycles``, ``event_settings``. Keyword arguments go to :func:`analyse`.
     """
     return analyse(result, **settings).summary()

@@ -71,8 +71,8 @@ SETTINGS = ("preset", "L", "W", "H", "dx", "p_ext", "v_rod", "u_end", "stop_afte
 
 #: Columns of ``sweep.csv`` after the case's settings.
 RESULT_COLUMNS = ("status", "mu_m_first", "mu_m_stationary", "A_c_first", "A_c_stationary",
-                  "n_events", "n_bulk", "U_end", "steps", "wall_s", "resumed", "error",
-                  "folder")
+                  "A_c_crossing_first", "A_c_crossing_stationary", "n_events", "n_bulk",
+                  "U_end", "steps", "wall_s", "resumed", "error", "folder")
 
 #: Statuses of a case that a sweep does not run again.
 FINISHED = ("completed", "failed")
@@ -477,6 +477,8 @@ def table_row(case: Case, root, params=None) -> dict:
     first = s["events"][0] if s.get("events") else {}
     row.update(mu_m_first=s.get("mu_m_first"), mu_m_stationary=s.get("mu_m_stationary"),
                A_c_first=first.get("area_c"), A_c_stationary=s.get("A_c_stationary"),
+               A_c_crossing_first=first.get("area_c_crossing"),
+               A_c_crossing_stationary=s.get("A_c_crossing_stationary"),
                n_events=s.get("n_events"), n_bulk=s.get("n_bulk"), steps=s.get("steps"),
                U_end=_end_u(s), wall_s=s.get("wall_s"),
                resumed=s.get("resumed_from") is not None)

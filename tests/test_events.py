@@ -86,6 +86,16 @@ def test_sawtooth_events_peaks_drops_kinds_and_areas_exact():
     json.dumps(s)  # JSON-ready
     assert s["n_events"] == 5 and s["n_bulk"] == 4 and s["mu_m_stationary"] == st.mu_m
     assert s["A_c_over_A0"] == pytest.approx([x["area_c"] for x in expect if x["bulk"]])
+    # the saw-tooth's speed jumps from V_SLOW to V_FAST across V_QUASI a third of the way in
+    # log speed: the crossing's area is a third of the way from the last slow record's area
+    for k in (1, 3, 4):
+        e = a.events[k]
+        i = e.i_fast - 1
+        area = series["slip_area"] / 2.0
+        assert e.area_c_crossing == pytest.approx(area[i] + (area[i + 1] - area[i]) / 3,
+                                                  rel=1e-12)
+    assert s["A_c_crossing_stationary"] == pytest.approx(
+        np.mean([a.events[k].area_c_crossing for k in (1, 3, 4)]), rel=1e-14)
 
 
 def test_a_drifting_sequence_is_stationary_only_once_it_repeats():
