@@ -64,7 +64,8 @@ from .params import ADDED_NUMERICS, count
 #: ``preset`` (its name), ``law`` (a :func:`laws.from_spec` string), ``dt``, ``record_du``,
 #: ``integrator``, ``dt_factor``, ``tol``, ``dt_max``, ``relax``, ``relax_ramp_t``,
 #: ``relax_hold_t`` and ``half`` (a bool; :class:`skfric.params.Numerics`) and
-#: ``snapshot_du`` (snapshots every ``snapshot_du`` of ``U`` up to ``u_end``). A setting a case does not give keeps the preset's default.
+#: ``snapshot_du`` (snapshots every ``snapshot_du`` of ``U`` up to ``u_end``). A setting a
+#: case does not give keeps the preset's default.
 SETTINGS = ("preset", "L", "W", "H", "dx", "p_ext", "v_rod", "u_end", "stop_after_events",
             "law", "dt", "record_du", "snapshot_du", "integrator", "dt_factor", "tol", "dt_max",
             "relax", "relax_ramp_t", "relax_hold_t", "half")
