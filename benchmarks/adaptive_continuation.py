@@ -124,6 +124,8 @@ def main(argv=None) -> None:
     ap.add_argument("--u1", type=float, default=0.0325, help="U the continuations end at")
     ap.add_argument("--runs", nargs="+", default=["adaptive", "explicit"])
     ap.add_argument("--every", type=float, default=4e-4, help="U between printed lines")
+    ap.add_argument("--progress", action="store_true",
+                    help="while a run goes, print its U, steps and step every --every of U")
     ap.add_argument("--record-du", type=float, default=2e-5, help="U between records")
     ap.add_argument("--out", type=Path, help="folder for the recorded series")
     ap.add_argument("--source", choices=("adaptive", "explicit"), default="adaptive",
@@ -171,6 +173,7 @@ def main(argv=None) -> None:
         if fresh:
             set_state(lp, name, t0, saved, length)
         rows, next_u, steps0, smallest = [], a.u0, lp.steps, 0
+        next_progress = a.u0 + a.every
         adaptive = not name.startswith("explicit")
         # the explicit loop's steps between two looks at its U: at most half a record
         chunk = max(1, min(200, int(0.5 * a.record_du / (lp.v_rod * lp.dt))))
@@ -183,6 +186,11 @@ def main(argv=None) -> None:
                 slipping = (lp.speed > threshold) & (lp.normal > 0)
                 rows.append((u, slipping.mean(), lp.speed.max(), lp.rod_force.sum() / f_n))
                 next_u += a.record_du
+            if a.progress and u >= next_progress:
+                print(f"{name:>12}  U {u:.5f}  {lp.steps - steps0} steps  step "
+                      f"{getattr(lp, 'step_size', lp.dt):.3g}  F_T/F_N {rows[-1][3]:.4f}  "
+                      f"{time.perf_counter() - wall:.0f} s", flush=True)
+                next_progress += a.every
         rows = np.array(rows)
         series[name] = rows
         # the first record can hold a nudge's elastic transient at the rod (an adaptive
