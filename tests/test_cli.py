@@ -28,6 +28,23 @@ def test_run_writes_summary_series_and_plot(tmp_path, capsys):
     assert "mu_M per cycle" in capsys.readouterr().out
 
 
+def test_the_run_reports_the_critical_areas_and_whether_the_records_resolve_them():
+    """Every bulk slip's A_c/A_0 at the crossing of v_quasi; at the default records the
+    line says that they resolve it only to a few nodes, with records dx/100000 apart not."""
+    from skfric.cli.run import critical_areas
+    events = [{"bulk": True, "area_c_crossing": 0.5234}, {"bulk": False, "area_c_crossing": 0.1},
+              {"bulk": True, "area_c_crossing": None}]
+    summary = {"events": events, "params": {"geometry": {"dx": 0.1},
+                                            "numerics": {"record_du": None}}}
+    line = critical_areas(summary)
+    assert line.startswith("A_c/A_0 per bulk slip (at the crossing of v_quasi): 0.523, none")
+    assert "records 2e-05 apart resolve it to a few nodes; --record-du 1e-06" in line
+    summary["params"]["numerics"]["record_du"] = 1e-6
+    assert critical_areas(summary) == ("A_c/A_0 per bulk slip (at the crossing of v_quasi): "
+                                       "0.523, none")
+    assert critical_areas({"events": events[1:2]}) is None
+
+
 @pytest.mark.parametrize("flag, value, name", [("--p-ext", "-0.1", "p_ext"),
                                                ("--dx", "0.3", "dx"),
                                                ("--preset", "nope", "preset"),

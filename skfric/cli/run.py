@@ -110,10 +110,35 @@ def _announce(sim, out: Path) -> None:
           f"U up to {params.u_end:g} -> {out}", flush=True)
 
 
+#: Records at least this many per dx resolve A_c/A_0 to about a node (docs, "A_c/A_0 and
+#: the record interval": at the default 5000 per dx it is off by up to 0.07).
+RECORDS_PER_DX_FOR_AREA = 50000
+
+
+def critical_areas(summary: dict) -> str | None:
+    """The line that reports ``A_c/A_0`` of every bulk slip at the crossing of ``v_quasi``
+    (and how well the records resolve it); None without a bulk slip."""
+    bulk = [e for e in summary.get("events", []) if e["bulk"]]
+    if not bulk:
+        return None
+    values = ", ".join("none" if e.get("area_c_crossing") is None else
+                       f"{e['area_c_crossing']:.3f}" for e in bulk)
+    dx = summary["params"]["geometry"]["dx"]
+    record_du = summary["params"]["numerics"].get("record_du") or dx / 5000
+    line = f"A_c/A_0 per bulk slip (at the crossing of v_quasi): {values}"
+    if record_du > dx / RECORDS_PER_DX_FOR_AREA:
+        line += (f" (records {record_du:.3g} apart resolve it to a few nodes; "
+                 f"--record-du {dx / 100000:.3g} to about one)")
+    return line
+
+
 def _report(result, out: Path, wall: float, adaptive: bool) -> None:
     s = result.summary
     mu_m = ", ".join(f"{m:.4f}" for m in s["mu_m"]) or "none (no slip event yet)"
     print(f"mu_M per cycle: {mu_m}")
+    areas = critical_areas(s)
+    if areas:
+        print(areas)
     print(f"max F_T/F_N = {s['max_ratio']:.4f}; {s['steps']} steps, "
           f"{s['step_us']:.1f} us/step ({s['ns_per_dof_step']:.1f} ns per DOF-step), "
           f"wall {wall:.1f} s")
