@@ -227,6 +227,17 @@ class Loading:
         return side, xc, zc
 
 
+#: Records per cube side ``dx`` of rod displacement when ``Numerics.record_du`` is None.
+RECORDS_PER_DX = 5000
+
+
+def record_du_of(described: dict) -> float:
+    """Rod displacement between two records of a run, from its parameter description
+    (``summary["params"]``, as :meth:`SimulationParams.describe` writes it)."""
+    du = described["numerics"].get("record_du")
+    return float(du) if du else described["geometry"]["dx"] / RECORDS_PER_DX
+
+
 @dataclasses.dataclass(frozen=True)
 class Numerics:
     """Time stepping, relaxation and recording.
@@ -442,7 +453,7 @@ class SimulationParams:
     def record_du(self) -> float:
         """Rod displacement between records."""
         n = self.numerics
-        return self.geometry.dx / 5000 if n.record_du is None else n.record_du
+        return self.geometry.dx / RECORDS_PER_DX if n.record_du is None else n.record_du
 
     def replace(self, **changes) -> "SimulationParams":
         """A copy with fields replaced, validated again.

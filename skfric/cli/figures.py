@@ -31,6 +31,7 @@ from .. import events as ev
 from .. import figures as F
 from ..analysis.large_l import ALPHA_A
 from ..analysis.large_w import ALPHA_B
+from ..params import record_du_of
 from ..results import Result
 from .arglist import ListArg
 
@@ -200,7 +201,7 @@ def _suggested_snapshots(result, targets: dict) -> dict:
     """``--snapshot-u`` values that would give the maps at the instants ``targets``."""
     # a snapshot is taken at the first record with U >= the target: aim half a record
     # before the record of each instant
-    half = 0.5 * _record_du(result)
+    half = 0.5 * record_du_of(result.summary["params"])
     return {k: u - half for k, u in targets.items()}
 
 
@@ -240,12 +241,6 @@ def _family_figures(points, out: Path, formats, alpha_a: float,
     return files
 
 
-def _record_du(result) -> float:
-    p = result.summary["params"]
-    du = p["numerics"].get("record_du")
-    return float(du) if du else p["geometry"]["dx"] / 5000
-
-
 def _covered(result, targets) -> bool:
     """Whether every target has a snapshot within two records."""
     snap = F.snapshots(result)
@@ -253,7 +248,8 @@ def _covered(result, targets) -> bool:
         return False
     import numpy as np
     U = np.asarray(snap["U"])
-    return all(np.min(np.abs(U - u)) <= 2 * _record_du(result) for u in targets.values())
+    du = record_du_of(result.summary["params"])
+    return all(np.min(np.abs(U - u)) <= 2 * du for u in targets.values())
 
 
 def _fmt(x) -> str:

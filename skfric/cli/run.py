@@ -8,6 +8,7 @@ import time
 from pathlib import Path
 
 from .. import presets
+from ..params import record_du_of
 from . import settings
 from .errors import UsageError
 from .resume import resume_params
@@ -124,7 +125,7 @@ def critical_areas(summary: dict) -> str | None:
     values = ", ".join("none" if e.get("area_c_crossing") is None else
                        f"{e['area_c_crossing']:.3f}" for e in bulk)
     dx = summary["params"]["geometry"]["dx"]
-    record_du = summary["params"]["numerics"].get("record_du") or dx / 5000
+    record_du = record_du_of(summary["params"])
     line = f"A_c/A_0 per bulk slip (at the crossing of v_quasi): {values}"
     if record_du > dx / RECORDS_PER_DX_FOR_AREA:
         line += (f" (records {record_du:.3g} apart resolve it to a few nodes; "
