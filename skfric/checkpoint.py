@@ -53,7 +53,7 @@ LOOP_ARRAYS = ("u", "v", "rod_u0", "normal", "traction", "speed", "rod_force", "
                "law_state")
 
 #: Parameters a resumed run may change: how far it goes and what it records on the way.
-EXTENDABLE = ("u_end", "stop_after_events", "snapshot_u")
+EXTENDABLE = ("u_end", "stop_after_events", "until_stationary", "snapshot_u")
 
 _PATTERN = "ckpt-*.npz"
 

@@ -26,10 +26,13 @@ slip speed) is split into stick-slip cycles at the drops of ``F_T/F_N``:
   both values depend on where the records fall; with records ``dx/100000`` apart they are
   resolved to about a node (``Numerics.record_du``; docs, "A_c/A_0 and the record
   interval");
-* the **stationary** ``mu_M`` (and ``A_c``) is the mean over the bulk events once they
-  repeat: the first cycle starts from the relaxed state (no traction at the interface), so it
-  is never part of it; the later bulk events count from the first one after which all lie
-  within ``stationary_tol`` of their mean, and at least two must.
+* the bulk cycles are **stationary** once the last :data:`STATIONARY_CYCLES` bulk events
+  after the first cycle (which starts from the relaxed state and is never part of it) have
+  ``mu_M`` within ``stationary_rtol`` (relative) of their mean and show no trend (they do not
+  rise or fall monotonically by more than :data:`TREND_RTOL` of their mean): a slowly
+  ratcheting sequence is not stationary however close its neighbours are. The **stationary**
+  ``mu_M`` (and ``A_c``) is then the mean over those last bulk events (not over earlier
+  ones that happen to lie within the tolerance: they may belong to the approach).
 
 All quantities are dimensionless ratios (``F_T/F_N``, ``A/A_0`` with ``A_0 = L W``) except
 ``U`` (length) and ``t`` (time), which keep the units of the run.
@@ -41,7 +44,7 @@ import dataclasses
 
 import numpy as np
 
-from .params import real
+from .params import STATIONARY_CYCLES, real
 from .record import peaks_before_drops
 
 #: Default smallest fall of F_T/F_N that counts as an event (as in ``Simulation.run``).
@@ -55,8 +58,14 @@ QUASI_OVER_VC = 0.1
 #: at most at a few ``V_rod``).
 QUASI_OVER_VROD = 5.0
 
-#: Default spread allowed between the stationary cycles' mu_M (absolute, like ``drop``).
-DEFAULT_STATIONARY_TOL = 0.01
+#: Default largest distance of a stationary cycle's mu_M from their mean, relative to it:
+#: 0.5 %, the accuracy asked of the adaptive integrator's mu_M at H/10.
+DEFAULT_STATIONARY_RTOL = 0.005
+
+#: A monotone rise or fall of the last :data:`STATIONARY_CYCLES` mu_M larger than this
+#: fraction of their mean is a trend (a fifth of the default tolerance: a drift of 0.05 %
+#: per cycle is too slow to move a mean by the tolerance within ten cycles).
+TREND_RTOL = 0.001
 
 #: A record is "every node in contact slips" when A >= this fraction of the contact area
 #: (round-off only: both areas are sums of the same tributary areas).
@@ -186,9 +195,9 @@ class EventAnalysis:
     area : ndarray, shape (n_records,)
         Precursor (slip) area ``A/A_0`` of every record.
     stationary : Stationary or None
-        None when fewer than two bulk events after the first repeat within the tolerance.
+        None while the bulk cycles are not stationary (see the module docstring).
     settings : dict
-        ``drop``, ``v_quasi``, ``stationary_tol`` used.
+        ``drop``, ``v_quasi``, ``stationary_rtol`` used.
     """
 
     events: tuple[Event, ...]
@@ -252,7 +261,7 @@ def _check_series(series: dict) -> int:
 
 
 def analyse_series(series: dict, area0: float, v_quasi: float, drop: float = DEFAULT_DROP,
-                   stationary_tol: float = DEFAULT_STATIONARY_TOL) -> EventAnalysis:
+                   stationary_rtol: float = DEFAULT_STATIONARY_RTOL) -> EventAnalysis:
     """Split a time series into stick-slip events (see the module docstring).
 
     Parameters
@@ -266,8 +275,9 @@ def analyse_series(series: dict, area0: float, v_quasi: float, drop: float = DEF
         Slip speed above which the interface is no longer quasi-static (speed units), ``> 0``.
     drop : float
         Smallest fall of ``F_T/F_N`` that makes an event, ``> 0``.
-    stationary_tol : float
-        Largest distance of a stationary cycle's ``mu_M`` from their mean, ``> 0``.
+    stationary_rtol : float
+        Largest distance of a stationary cycle's ``mu_M`` from their mean, relative to the
+        mean, ``> 0``.
 
     Returns
     -------
@@ -275,7 +285,7 @@ def analyse_series(series: dict, area0: float, v_quasi: float, drop: float = DEF
     """
     n = _check_series(series)
     for name, value in (("area0", area0), ("v_quasi", v_quasi), ("drop", drop),
-                        ("stationary_tol", stationary_tol)):
+                        ("stationary_rtol", stationary_rtol)):
         real(name, value, low=0.0, low_open=True)
     U = np.asarray(series["U"], dtype=float)
     t = np.asarray(series["t"], dtype=float)
@@ -327,25 +337,42 @@ def analyse_series(series: dict, area0: float, v_quasi: float, drop: float = DEF
             area_c_crossing=area_at_crossing(area, speed, ic, im + 1, v_quasi)))
         start = im
     settings = {"drop": float(drop), "v_quasi": float(v_quasi),
-                "stationary_tol": float(stationary_tol)}
+                "stationary_rtol": float(stationary_rtol)}
     return EventAnalysis(events=tuple(events), U=U, area=area,
-                         stationary=_stationary(events, stationary_tol), settings=settings)
+                         stationary=stationary(events, stationary_rtol), settings=settings)
 
 
-def _stationary(events, tol) -> Stationary | None:
-    # the first cycle loads the interface from the relaxed state (no traction): never stationary
-    later = [e for e in events if e.bulk and e.cycle > 0]
-    for j in range(len(later) - 1):
-        tail = later[j:]
-        mu = np.array([e.mu_m for e in tail])
-        if np.all(np.abs(mu - mu.mean()) <= tol):
-            ac = np.array([e.area_c for e in tail])
-            crossing = np.array([e.area_c_crossing for e in tail])
-            return Stationary(mu_m=float(mu.mean()), mu_m_std=float(mu.std()),
-                              area_c=float(ac.mean()), area_c_std=float(ac.std()),
-                              area_c_crossing=float(crossing.mean()),
-                              cycles=tuple(e.cycle for e in tail))
-    return None
+def stationary(events, rtol: float = DEFAULT_STATIONARY_RTOL) -> Stationary | None:
+    """The stationary cycle of a sequence of events, None while there is none.
+
+    Parameters
+    ----------
+    events : sequence of Event
+        In order; only the bulk events after the first cycle count.
+    rtol : float
+        Largest distance of a stationary ``mu_M`` from the mean, relative to the mean.
+
+    Returns
+    -------
+    Stationary or None
+        None unless the last :data:`STATIONARY_CYCLES` bulk events are within ``rtol`` of
+        their mean and show no trend (:data:`TREND_RTOL`); else their means and spreads.
+    """
+    tail = [e for e in events if e.bulk and e.cycle > 0][-STATIONARY_CYCLES:]
+    if len(tail) < STATIONARY_CYCLES:
+        return None
+    mu = np.array([e.mu_m for e in tail])
+    steps = np.diff(mu)
+    trend = (np.all(steps > 0) or np.all(steps < 0)) and \
+        abs(mu[-1] - mu[0]) > TREND_RTOL * mu.mean()
+    if trend or np.any(np.abs(mu - mu.mean()) > rtol * mu.mean()):
+        return None
+    ac = np.array([e.area_c for e in tail])
+    crossing = np.array([e.area_c_crossing for e in tail])
+    return Stationary(mu_m=float(mu.mean()), mu_m_std=float(mu.std()),
+                      area_c=float(ac.mean()), area_c_std=float(ac.std()),
+                      area_c_crossing=float(crossing.mean()),
+                      cycles=tuple(e.cycle for e in tail))
 
 
 def default_v_quasi(params: dict) -> float:
@@ -360,7 +387,7 @@ def default_v_quasi(params: dict) -> float:
 
 
 def analyse(result, drop: float | None = None, v_quasi: float | None = None,
-            stationary_tol: float = DEFAULT_STATIONARY_TOL) -> EventAnalysis:
+            stationary_rtol: float = DEFAULT_STATIONARY_RTOL) -> EventAnalysis:
     """Event analysis of a :class:`skfric.results.Result` (or anything with ``summary`` and
     ``series``).
 
@@ -372,7 +399,7 @@ def analyse(result, drop: float | None = None, v_quasi: float | None = None,
         ``drop_threshold`` (else :data:`DEFAULT_DROP`).
     v_quasi : float or None
         Quasi-static slip-speed bound (speed units); None takes :func:`default_v_quasi`.
-    stationary_tol : float
+    stationary_rtol : float
         See :func:`analyse_series`.
     """
     params = result.summary["params"]
@@ -381,7 +408,7 @@ def analyse(result, drop: float | None = None, v_quasi: float | None = None,
         drop = result.summary.get("drop_threshold") or DEFAULT_DROP
     if v_quasi is None:
         v_quasi = default_v_quasi(params)
-    return analyse_series(result.series, g["L"] * g["W"], v_quasi, drop, stationary_tol)
+    return analyse_series(result.series, g["L"] * g["W"], v_quasi, drop, stationary_rtol)
 
 
 def summary_entries(result, **settings) -> dict:
@@ -456,5 +483,6 @@ def snapshot_targets(analysis: EventAnalysis, event: Event | None = None) -> dic
 
 __all__ = ["Event", "EventAnalysis", "Stationary", "analyse", "analyse_series",
            "summary_entries", "annotate", "precursor_area", "area_at_crossing",
-           "snapshot_targets", "default_v_quasi",
-           "DEFAULT_DROP", "QUASI_OVER_VC", "QUASI_OVER_VROD", "DEFAULT_STATIONARY_TOL"]
+           "snapshot_targets", "default_v_quasi", "stationary",
+           "DEFAULT_DROP", "QUASI_OVER_VC", "QUASI_OVER_VROD", "DEFAULT_STATIONARY_RTOL",
+           "STATIONARY_CYCLES", "TREND_RTOL"]

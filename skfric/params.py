@@ -39,6 +39,10 @@ ADAPTIVE_TOL = 1e-3
 #: each out while it has its default (so earlier sweep folders still match their cases).
 ADDED_NUMERICS = {"tol": ADAPTIVE_TOL, "dt_max": None, "half": False}
 
+#: Bulk events (after the first cycle) whose mu_M must agree for the cycles to be stationary
+#: (:func:`skfric.events.stationary`); ``until_stationary`` is at least one more.
+STATIONARY_CYCLES = 3
+
 #: Relaxation protocols (see :class:`Numerics`).
 RELAXATIONS = ("speed", "static", "ramp")
 
@@ -427,6 +431,11 @@ class SimulationParams:
         Stop earlier than ``u_end`` once this many stick-slip events are over (their drop
         of ``F_T/F_N`` finished: the ratio has climbed again by the run's ``drop``); None
         runs to ``u_end``.
+    until_stationary : int or None
+        Stop earlier than ``u_end`` once the bulk cycles are stationary
+        (:func:`skfric.events.stationary`: the last three bulk ``mu_M`` after the first
+        cycle within 0.5 % and no trend), or once this many bulk events are over (the cap,
+        at least 4: the first cycle and three more); None does not test.
     """
 
     geometry: Geometry = dataclasses.field(default_factory=Geometry)
@@ -437,10 +446,13 @@ class SimulationParams:
     u_end: float = 0.01
     snapshot_u: tuple[float, ...] = ()
     stop_after_events: int | None = None
+    until_stationary: int | None = None
 
     def __post_init__(self):
         _store(self, stop_after_events=count("stop_after_events", self.stop_after_events, 1,
-                                             none=True))
+                                             none=True),
+               until_stationary=count("until_stationary", self.until_stationary,
+                                      STATIONARY_CYCLES + 1, none=True))
         if not isinstance(self.law, FrictionLaw):
             raise ValueError(f"law = {self.law!r} must be a laws.FrictionLaw instance")
         _store(self, u_end=_positive("u_end", self.u_end),
@@ -501,10 +513,10 @@ class SimulationParams:
         dict
             ``{"geometry": {...}, "material": {...}, "loading": {...}, "law": {...},
             "numerics": {...}, "u_end": float, "snapshot_u": [float, ...],
-            "stop_after_events": int or None}``: each part's fields by name, the law as
-            :meth:`laws.FrictionLaw.describe` gives it (name and parameters). Only numbers,
-            strings, None and lists, so ``json.dumps`` takes it; :meth:`from_dict` rebuilds
-            the parameters from it.
+            "stop_after_events": int or None, "until_stationary": int or None}``: each
+            part's fields by name, the law as :meth:`laws.FrictionLaw.describe` gives it
+            (name and parameters). Only numbers, strings, None and lists, so ``json.dumps``
+            takes it; :meth:`from_dict` rebuilds the parameters from it.
         """
         out = {}
         for f in dataclasses.fields(self):

@@ -35,7 +35,8 @@ DEFAULT_U_END = 0.032
 def preset(name: str = "iwashita2023", *, L: float = 1.0, W: float = 2.0, H: float = 1.0,
            dx: float = 0.1, p_ext: float = 0.006, v_rod: float | None = None,
            law=None, u_end: float = DEFAULT_U_END, numerics: Numerics | None = None,
-           snapshot_u=(), stop_after_events: int | None = None) -> SimulationParams:
+           snapshot_u=(), stop_after_events: int | None = None,
+           until_stationary: int | None = None) -> SimulationParams:
     """Parameters of a named preset, with the block and the load chosen by the caller.
 
     Parameters
@@ -59,6 +60,8 @@ def preset(name: str = "iwashita2023", *, L: float = 1.0, W: float = 2.0, H: flo
     snapshot_u : tuple of float
         See :class:`skfric.params.SimulationParams`.
     stop_after_events : int or None
+        See :class:`skfric.params.SimulationParams`.
+    until_stationary : int or None
         See :class:`skfric.params.SimulationParams`.
     law : laws.FrictionLaw, str or None
         A law, a law spec such as ``"coulomb:mu_s=0.38,mu_k=0.1"`` (:func:`laws.from_spec`,
@@ -92,6 +95,7 @@ def preset(name: str = "iwashita2023", *, L: float = 1.0, W: float = 2.0, H: flo
         u_end=u_end,
         snapshot_u=tuple(snapshot_u),
         stop_after_events=stop_after_events,
+        until_stationary=until_stationary,
     )
 
 
@@ -110,7 +114,7 @@ def default_params() -> SimulationParams:
 #: :class:`skfric.params.Numerics` below, and ``snapshot_du`` (a snapshot every
 #: ``snapshot_du`` of ``U`` up to ``u_end``).
 SETTINGS = ("preset", "L", "W", "H", "dx", "p_ext", "v_rod", "law", "u_end",
-            "stop_after_events", "snapshot_u", "snapshot_du", "dt", "record_du", "integrator",
+            "stop_after_events", "until_stationary", "snapshot_u", "snapshot_du", "dt", "record_du", "integrator",
             "dt_factor", "tol", "dt_max", "relax", "relax_ramp_t", "relax_hold_t", "half")
 NUMERICS_SETTINGS = ("dt", "record_du", "integrator", "dt_factor", "tol", "dt_max", "relax",
                      "relax_ramp_t", "relax_hold_t", "half")

@@ -91,6 +91,8 @@ class Simulation:
                                  whole=self.whole)
         self._stage = None  # bookkeeping of the loading stage, once it has started
         self.resumed_from = None
+        self.stopped_by = None  # why the loading stage ended (see _result's "stopped_by")
+        self._events_checked = 0  # finished events the stationarity test has seen
 
     def _time_step(self, resume_dt: float | None) -> float:
         """The step of ``params.numerics`` on this mesh, or ``resume_dt`` where it differs
@@ -264,8 +266,8 @@ class Simulation:
         try:
             with interrupt_on_sigterm():
                 while loop.rod_displacement < p.u_end:
-                    stop = p.stop_after_events
-                    if stop is not None and drops.finished >= stop:
+                    self.stopped_by = self._stop(drops, drop)
+                    if self.stopped_by is not None:
                         break
                     t1, steps = time.perf_counter(), loop.steps
                     finite = loop.advance_for(self.record_dt)
@@ -288,6 +290,8 @@ class Simulation:
                     if checkpointer is not None:
                         checkpointer(self)
                     bar.update(loop.rod_displacement, f"F_T/F_N={row[COLUMN['ratio']]:.4f}")
+                if self.stopped_by is None:
+                    self.stopped_by = "u_end"
                 if checkpointer is not None:
                     checkpointer.write(self)
         except KeyboardInterrupt:  # Ctrl-C or SIGTERM: keep the record
@@ -295,6 +299,28 @@ class Simulation:
         finally:
             bar.close()
         return "completed", ""
+
+    def _stop(self, drops: DropTracker, drop: float) -> str | None:
+        """Why the loading stage ends before ``u_end`` now, None while it goes on:
+        ``"events"`` once ``stop_after_events`` events are over; with ``until_stationary``,
+        ``"stationary"`` once the finished events' bulk cycles are stationary
+        (:func:`skfric.events.stationary`), else ``"bulk_cap"`` once that many bulk events
+        are over. The event analysis runs once per finished event."""
+        p = self.params
+        if p.stop_after_events is not None and drops.finished >= p.stop_after_events:
+            return "events"
+        if p.until_stationary is None or drops.finished <= self._events_checked:
+            return None
+        self._events_checked = drops.finished
+        analysis = events.analyse_series(
+            self.recorder.series(), p.geometry.L * p.geometry.W,
+            events.default_v_quasi(p.to_dict()), drop)
+        finished = analysis.events[:drops.finished]
+        if events.stationary(finished) is not None:
+            return "stationary"
+        if sum(e.bulk for e in finished) >= p.until_stationary:
+            return "bulk_cap"
+        return None
 
     def _result(self, status, wall_s, drop) -> Result:
         series = self.recorder.series()
@@ -305,6 +331,7 @@ class Simulation:
         ndof = self.block.n_dofs
         summary = {
             "status": status,
+            "stopped_by": self.stopped_by if status == "completed" else None,
             "mu_m": mu_m,
             "mu_m_first": mu_m[0] if mu_m else None,
             "U_at_mu_m": [float(series["U"][i]) for i in peaks],

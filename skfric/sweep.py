@@ -14,13 +14,14 @@ sweep folder::
 A case folder is named by the settings that vary, so the folder alone does not say what was
 computed in it: ``case.json`` does. Its key is the SHA-256 of the case's full parameter
 description without the parameters a run may extend on resume
-(:data:`skfric.checkpoint.EXTENDABLE`: ``u_end``, ``stop_after_events``, ``snapshot_u``).
+(:data:`skfric.checkpoint.EXTENDABLE`: ``u_end``, ``stop_after_events``,
+``until_stationary``, ``snapshot_u``).
 Before any work, :func:`run_sweep` builds every case's parameters (an invalid value raises
 :class:`ValueError` at once) and compares each folder with what is asked
 (:func:`case_state`):
 
-* same key, completed, and its ``u_end`` / ``stop_after_events`` / snapshots cover what is
-  asked: skipped;
+* same key, completed, and its ``u_end`` / ``stop_after_events`` / ``until_stationary`` /
+  snapshots cover what is asked: skipped;
 * same key but asked to go further (a larger ``u_end``, more events, later snapshots), or an
   unfinished run: resumed from its newest checkpoint (a completed run ends with one);
 * same key and failed: skipped, unless ``retry_failed`` (then resumed from its checkpoint, if
@@ -67,18 +68,19 @@ from .params import ADDED_NUMERICS, count
 #: ``snapshot_du`` (snapshots every ``snapshot_du`` of ``U`` up to ``u_end``). A setting a
 #: case does not give keeps the preset's default.
 SETTINGS = ("preset", "L", "W", "H", "dx", "p_ext", "v_rod", "u_end", "stop_after_events",
-            "law", "dt", "record_du", "snapshot_du", "integrator", "dt_factor", "tol", "dt_max",
+            "until_stationary", "law", "dt", "record_du", "snapshot_du", "integrator", "dt_factor", "tol", "dt_max",
             "relax", "relax_ramp_t", "relax_hold_t", "half")
 
 #: Columns of ``sweep.csv`` after the case's settings.
 RESULT_COLUMNS = ("status", "mu_m_first", "mu_m_stationary", "A_c_first", "A_c_stationary",
                   "A_c_crossing_first", "A_c_crossing_stationary", "n_events", "n_bulk",
-                  "U_end", "steps", "wall_s", "resumed", "error", "folder")
+                  "U_end", "stopped_by", "steps", "wall_s", "resumed", "error", "folder")
 
 #: Statuses of a case that a sweep does not run again.
 FINISHED = ("completed", "failed")
 
-_SHORT = {"p_ext": "P", "stop_after_events": "events", "snapshot_du": "snap"}
+_SHORT = {"p_ext": "P", "stop_after_events": "events", "until_stationary": "stationary",
+          "snapshot_du": "snap"}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -119,8 +121,8 @@ class Case:
 def settings_key(description: dict) -> str:
     """SHA-256 of a parameter description without the parameters a resume may extend.
 
-    Two runs with the same key differ at most in ``u_end``, ``stop_after_events`` and
-    ``snapshot_u`` (:data:`skfric.checkpoint.EXTENDABLE`), so one can continue the other.
+    Two runs with the same key differ at most in ``u_end``, ``stop_after_events``,
+    ``until_stationary`` and ``snapshot_u`` (:data:`skfric.checkpoint.EXTENDABLE`), so one can continue the other.
     Numerics fields added later (:data:`skfric.params.ADDED_NUMERICS`) count only where
     they differ from their defaults, so the key of an earlier sweep's case stays.
 
@@ -330,20 +332,40 @@ def _end_u(summary: dict) -> float:
     return summary["steps"] * summary["dt"] * summary["params"]["loading"]["v_rod"]
 
 
+def _stopped_by(summary: dict) -> str | None:
+    """Why a completed run ended: its ``stopped_by`` (see :mod:`skfric.simulation`), else,
+    for a run recorded before that entry, ``"u_end"`` or ``"events"`` from how far it went."""
+    if "stopped_by" in summary:
+        return summary["stopped_by"]
+    stored = summary["params"]
+    if _end_u(summary) >= stored["u_end"] * (1 - 1e-12):
+        return "u_end"
+    return "events" if stored.get("stop_after_events") is not None else None
+
+
 def _covers(summary: dict, asked: dict) -> bool:
     """Whether a completed run went at least as far as the asked one would go.
 
-    A run ends at ``u_end`` or, earlier, once ``stop_after_events`` events are over. Where
-    this cannot be told from the parameters the answer is no: resuming a run that is already
-    far enough does no steps.
+    A run ends at ``u_end`` or, earlier, once ``stop_after_events`` events are over, or,
+    with ``until_stationary``, once its bulk cycles are stationary or that many bulk events
+    are over. Where this cannot be told from the parameters the answer is no: resuming a run
+    that is already far enough does no steps.
     """
     stored = summary["params"]
-    end_u = _end_u(summary)
-    by_u = end_u >= stored["u_end"] * (1 - 1e-12)  # else it stopped after its events
-    if end_u >= asked["u_end"] or (by_u and asked["u_end"] <= stored["u_end"]):
+    if _end_u(summary) >= asked["u_end"]:
         return True
-    stop, stop_asked = stored["stop_after_events"], asked["stop_after_events"]
-    return (not by_u and stop is not None and stop_asked is not None and stop_asked <= stop)
+    stopped_by = _stopped_by(summary)
+    if stopped_by == "u_end":
+        return asked["u_end"] <= stored["u_end"]
+    if stopped_by == "events":
+        stop = asked["stop_after_events"]
+        return stop is not None and stop <= stored["stop_after_events"]
+    cap = asked.get("until_stationary")
+    if stopped_by == "stationary":  # the same run asked to test stops there too, or sooner
+        return cap is not None
+    if stopped_by == "bulk_cap":
+        return cap is not None and cap <= stored["until_stationary"]
+    return False
 
 
 def _missed_snapshots(folder: Path, summary: dict, asked: dict) -> list[float]:
@@ -482,6 +504,7 @@ def table_row(case: Case, root, params=None) -> dict:
                A_c_crossing_stationary=s.get("A_c_crossing_stationary"),
                n_events=s.get("n_events"), n_bulk=s.get("n_bulk"), steps=s.get("steps"),
                U_end=_end_u(s), wall_s=s.get("wall_s"),
+               stopped_by=_stopped_by(s) if s.get("status") == "completed" else None,
                resumed=s.get("resumed_from") is not None)
     return row
 

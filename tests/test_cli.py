@@ -126,6 +126,7 @@ def _parsed_params(argv):
     (["--law", "coulomb"], ("law", "name"), "coulomb"),
     (["--u-end", "0.05"], ("u_end",), 0.05),
     (["--stop-after-events", "2"], ("stop_after_events",), 2),
+    (["--until-stationary", "6"], ("until_stationary",), 6),
     (["--snapshot-u", "0.01,0.02"], ("snapshot_u",), [0.01, 0.02]),
     (["--snapshot-du", "0.01", "--u-end", "0.03"], ("snapshot_u",), [0.01, 0.02, 0.03]),
     (["--record-du", "1e-5"], ("numerics", "record_du"), 1e-5),
@@ -184,10 +185,11 @@ def test_resume_extends_the_run_by_u_end_and_snapshot_u(tmp_path):
     assert main(["run", *_TINY, "--u-end", "2e-5", "--out", str(out)]) == 0
     steps = json.loads((out / "summary.json").read_text())["steps"]
     assert main(["run", "--resume", str(out), "--u-end", "4e-5", "--snapshot-u", "3e-5",
-                 "--quiet", "--threads", "1"]) == 0
+                 "--until-stationary", "5", "--quiet", "--threads", "1"]) == 0
     summary = json.loads((out / "summary.json").read_text())
     assert summary["params"]["u_end"] == 4e-5
     assert summary["params"]["snapshot_u"] == [3e-5]
+    assert summary["params"]["until_stationary"] == 5 and summary["stopped_by"] == "u_end"
     assert summary["steps"] > 1.8 * steps
     result = Result.load(out)
     assert result.series["U"][-1] >= 4e-5

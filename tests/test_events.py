@@ -98,15 +98,34 @@ def test_sawtooth_events_peaks_drops_kinds_and_areas_exact():
         np.mean([a.events[k].area_c_crossing for k in (1, 3, 4)]), rel=1e-14)
 
 
-def test_a_drifting_sequence_is_stationary_only_once_it_repeats():
-    cycles = [(0.30, 0.1, 0.4, 30, "bulk"), (0.33, 0.1, 0.4, 30, "bulk"),
-              (0.28, 0.1, 0.4, 30, "bulk"), (0.281, 0.1, 0.4, 30, "bulk"),
-              (0.282, 0.1, 0.4, 30, "bulk")]
-    series, _ = _sawtooth(cycles)
-    st = events.analyse_series(series, 2.0, V_QUASI, drop=0.01, stationary_tol=0.005).stationary
-    assert st.cycles == (2, 3, 4) and st.mu_m == pytest.approx(0.281, abs=1e-12)
-    # only one repeat after the first cycle: not stationary
-    series, _ = _sawtooth(cycles[:2])
+def _stationary_of(peaks):
+    """The stationary cycle of bulk events with these mu_M (each cycle 30 records)."""
+    series, _ = _sawtooth([(mu, 0.1, 0.4, 30, "bulk") for mu in peaks])
+    return events.analyse_series(series, 2.0, V_QUASI, drop=0.01).stationary
+
+
+def test_a_ratcheting_sequence_is_not_stationary_until_it_stops_drifting():
+    """0.5 % and 0.1 % are the defaults (``DEFAULT_STATIONARY_RTOL``, ``TREND_RTOL``)."""
+    ratchet = [0.30, 0.33, 0.280, 0.281, 0.282]
+    # neighbours 0.36 % apart, but rising by 0.7 % of their mean over three cycles: a trend
+    # (the earlier criterion, two events within 0.01 of their mean, took it as stationary)
+    assert _stationary_of(ratchet) is None
+    # once it turns, the last three (0.282, 0.2815, 0.2818) show no trend: their mean (not
+    # that of the earlier 0.280 and 0.281, also within 0.5 % of it)
+    st = _stationary_of(ratchet + [0.2815, 0.2818])
+    assert st.cycles == (4, 5, 6)
+    assert st.mu_m == pytest.approx(np.mean([0.282, 0.2815, 0.2818]), rel=1e-12)
+    # a monotone change below 0.1 % of the mean over the three is no trend
+    assert _stationary_of([0.30, 0.28, 0.28001, 0.28002]).cycles == (1, 2, 3)
+    # 0.283 is 0.71 % from the mean of (0.280, 0.283, 0.280): outside 0.5 %
+    assert _stationary_of([0.30, 0.28, 0.283, 0.280]) is None
+    # but inside 1 %
+    series, _ = _sawtooth([(mu, 0.1, 0.4, 30, "bulk") for mu in [0.30, 0.28, 0.283, 0.280]])
+    assert events.analyse_series(series, 2.0, V_QUASI, stationary_rtol=0.01).stationary.cycles \
+        == (1, 2, 3)
+    # two equal events after the first are not three
+    assert _stationary_of([0.30, 0.28, 0.28]) is None
+    series, _ = _sawtooth([(mu, 0.1, 0.4, 30, "bulk") for mu in [0.30, 0.33]])
     a = events.analyse_series(series, 2.0, V_QUASI)
     assert a.stationary is None
     assert a.best_mu_m() == (0.33, pytest.approx(0.4), False)
@@ -216,14 +235,16 @@ def test_missing_column_is_named():
 
 @functools.cache
 def stick_slip_result():
-    """H/4 block, paper's law, three stick-slip cycles, a snapshot every 1e-4 of U (~8 s).
+    """H/4 block, paper's law, six stick-slip cycles, a snapshot every 1e-4 of U (~10 s).
 
     P_ext/E = 0.003: the stick phase (F_T from ~mu_K F_N to mu_M F_N at a fixed stiffness)
-    lasts half as long in U as at 0.006. Shared with test_figures (imported from there), so
-    the run is done once per session.
+    lasts half as long in U as at 0.006. Six cycles because the later mu_M are 0.3631,
+    0.3666, 0.3665, 0.3657, 0.3668: the fifth cycle's three fall monotonically by 0.23 %
+    (a trend), the sixth's do not. Shared with test_figures (imported from there), so the
+    run is done once per session.
     """
-    p = small_params(u_end=0.0135, p_ext=0.003)
-    return skfric.run(p.replace(snapshot_u=tuple(np.arange(1e-4, 0.0135, 1e-4))))
+    p = small_params(u_end=0.0235, p_ext=0.003)
+    return skfric.run(p.replace(snapshot_u=tuple(np.arange(1e-4, 0.0235, 1e-4))))
 
 
 def test_real_run_mu_m_is_the_cycle_maximum_and_events_are_bulk():
@@ -242,10 +263,12 @@ def test_real_run_mu_m_is_the_cycle_maximum_and_events_are_bulk():
         assert e.ratio_min < law["mu_k"] + 0.05
     assert [e.mu_m for e in a.events] == r.summary["mu_m"]
     # the first cycle is loaded from rest and peaks lower; later ones repeat (the
-    # stationary cycle) to well within the tolerance
+    # stationary cycle: the second, at 0.3631, is 0.9 % below the rest) to well within the
+    # tolerance
     assert a.events[0].mu_m < a.events[1].mu_m - 0.02
-    assert len(a.events) >= 3
-    assert a.stationary is not None and a.stationary.mu_m_std < 2e-3
+    assert len(a.events) == 6
+    assert a.stationary is not None and a.stationary.cycles == (3, 4, 5)
+    assert a.stationary.mu_m_std < 1e-3
     entries = events.summary_entries(r)
     assert entries["mu_m_stationary"] == a.stationary.mu_m
     json.dumps(entries)

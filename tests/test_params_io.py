@@ -57,10 +57,11 @@ def test_every_law_round_trips_through_json(key):
 
 
 def test_to_dict_keeps_the_summary_json_layout():
-    """Old summary.json files must stay readable: the key layout is the old describe()'s."""
+    """Old summary.json files must stay readable: the key layout is the old describe()'s,
+    with fields added at the end."""
     d = preset().to_dict()
     assert list(d) == ["geometry", "material", "loading", "law", "numerics", "u_end",
-                       "snapshot_u", "stop_after_events"]
+                       "snapshot_u", "stop_after_events", "until_stationary"]
     assert d["geometry"] == {"L": 1.0, "W": 2.0, "H": 1.0, "dx": 0.1}
     assert d["law"]["name"] == "velocity-weakening"
 
@@ -69,6 +70,7 @@ def test_from_dict_fills_fields_missing_from_an_older_file():
     """A summary.json written before a field existed (here the integrator) still reads."""
     d = preset().to_dict()
     del d["numerics"]["integrator"], d["numerics"]["dt_factor"], d["stop_after_events"]
+    del d["until_stationary"]
     assert SimulationParams.from_dict(d) == preset()
 
 

@@ -36,8 +36,12 @@ def test_old_result_analyses_as_it_did():
     assert analysis.U.shape == result.series["U"].shape
     # the entries the run stored are the ones the analysis gives today
     entries = events.summary_entries(result)
-    for key in ("n_events", "n_bulk", "event_settings"):
+    for key in ("n_events", "n_bulk"):
         assert entries[key] == result.summary[key], key
+    # the stationarity test became relative (0.5 %, no trend) after this run was written
+    assert entries["event_settings"] == {"drop": 0.01, "v_quasi": result.summary[
+        "event_settings"]["v_quasi"], "stationary_rtol": 0.005}
+    assert result.summary["event_settings"]["stationary_tol"] == 0.01
     assert [e["mu_m"] for e in entries["events"]] == [e["mu_m"] for e in
                                                       result.summary["events"]]
 

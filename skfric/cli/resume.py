@@ -10,7 +10,7 @@ from .. import presets
 from .errors import UsageError
 
 #: Settings a resumed run may change (it goes further, or records more on the way).
-EXTENDABLE = ("u_end", "stop_after_events", "snapshot_u", "snapshot_du")
+EXTENDABLE = ("u_end", "stop_after_events", "until_stationary", "snapshot_u", "snapshot_du")
 
 
 def law_text(law) -> str:
@@ -74,8 +74,10 @@ def resume_params(args, given: dict, stored):
     if differ:
         raise UsageError("a resumed run keeps its checkpoint's parameters; these flags differ "
                          "from them: " + "; ".join(differ) + ". Only --u-end, "
-                         "--stop-after-events, --snapshot-u and --snapshot-du may change")
-    changes = {k: given[k] for k in ("u_end", "stop_after_events") if k in given}
+                         "--stop-after-events, --until-stationary, --snapshot-u and "
+                         "--snapshot-du may change")
+    changes = {k: given[k] for k in ("u_end", "stop_after_events", "until_stationary")
+               if k in given}
     u_end = changes.get("u_end", stored.u_end)
     snapshots = tuple(given.get("snapshot_u", ()))
     if "snapshot_du" in given:

@@ -140,6 +140,12 @@ def _report(result, out: Path, wall: float, adaptive: bool) -> None:
     areas = critical_areas(s)
     if areas:
         print(areas)
+    if s["stationary"]:
+        cycles = ", ".join(str(c) for c in s["stationary_cycles"])
+        print(f"stationary: mu_M = {s['mu_m_stationary']:.4f} +- "
+              f"{s['mu_m_stationary_std']:.4f} over cycles {cycles}")
+    if s["stopped_by"] == "bulk_cap":
+        print(f"not stationary after {s['n_bulk']} bulk events (the --until-stationary cap)")
     print(f"max F_T/F_N = {s['max_ratio']:.4f}; {s['steps']} steps, "
           f"{s['step_us']:.1f} us/step ({s['ns_per_dof_step']:.1f} ns per DOF-step), "
           f"wall {wall:.1f} s")

@@ -145,6 +145,10 @@ def table() -> tuple[SettingFlag, ...]:
                          "a sweep run again) from the last checkpoint"),
         SettingFlag("stop_after_events", stages, int, "N", "stop before --u-end once N "
                     "stick-slip events are over", unset="run to --u-end"),
+        SettingFlag("until_stationary", stages, int, "N", "stop before --u-end once the bulk "
+                    "cycles are stationary (the last three bulk mu_M after the first within "
+                    "0.5 %% and no trend) or N bulk events are over (N >= 4)",
+                    unset="no stationarity test"),
         # a list of instants belongs to one run: sweeping it would give each case one instant
         SettingFlag("snapshot_u", stages, float, "U", "rod displacements at which interface "
                     "snapshots are stored", more="; a list: spaces or commas", several=True,

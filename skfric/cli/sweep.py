@@ -10,7 +10,8 @@ from . import settings
 #: The order of the swept settings in a case's folder name (``P0.004_dx0.05``). It is the
 #: order earlier versions used: a different one would rename the cases, and a rerun of the
 #: same command would no longer find the case folders of the earlier sweep.
-NAME_ORDER = ("preset", "L", "W", "H", "p_ext", "v_rod", "u_end", "stop_after_events", "law",
+NAME_ORDER = ("preset", "L", "W", "H", "p_ext", "v_rod", "u_end", "stop_after_events",
+              "until_stationary", "law",
               "dx", "dt", "integrator", "dt_factor", "record_du", "snapshot_du", "relax",
               "relax_ramp_t", "relax_hold_t", "tol", "dt_max", "half")
 
