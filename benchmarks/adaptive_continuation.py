@@ -139,7 +139,9 @@ def main(argv=None) -> None:
     ap.add_argument("--base-state", type=Path,
                     help="npz file of an earlier state the source run starts from")
     a = ap.parse_args(argv)
-    params = presets.preset(L=a.L, W=a.W, p_ext=a.p_ext).replace(numerics__relax="static")
+    # the 2023 text's values, as every record of docs/performance.md
+    params = presets.preset("iwashita2023", L=a.L, W=a.W, p_ext=a.p_ext).replace(
+        numerics__relax="static")
     # the displacement scale P_ext H / E of the tolerances and of a nudge
     length = params.loading.p_ext * params.geometry.H / params.material.E
     first = None

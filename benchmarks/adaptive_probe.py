@@ -31,7 +31,8 @@ def main(argv=None) -> None:
     ap.add_argument("--dx", type=float, default=0.05)
     ap.add_argument("--down", type=int, default=5, help="rungs below the top for the second")
     a = ap.parse_args(argv)
-    params = presets.preset(dx=a.dx).replace(numerics__integrator="adaptive",
+    # the 2023 text's values, as every record of docs/performance.md
+    params = presets.preset("iwashita2023", dx=a.dx).replace(numerics__integrator="adaptive",
                                              numerics__relax="static")
     t0 = time.perf_counter()
     sim = Simulation(params)

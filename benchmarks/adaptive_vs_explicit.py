@@ -67,7 +67,8 @@ def run_case(name: str, integrator: str, tol: float | None, u_end: float,
     dx = case.pop("dx", 0.1) if dx is None else dx
     rod_side = case.pop("rod_side", None)
     # the mesh and the rod change together (the preset's rod, 0.1 H, needs dx <= 0.1 H)
-    params = preset(**case, u_end=u_end).replace(
+    # the 2023 text's values, as every record of docs/performance.md
+    params = preset("iwashita2023", **case, u_end=u_end).replace(
         geometry__dx=dx, loading__rod_side=rod_side, numerics__relax="static",
         numerics__record_du=record_du)
     if integrator == "adaptive":

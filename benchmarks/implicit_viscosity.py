@@ -30,7 +30,8 @@ from implicit_variants import variant_simulation
 
 
 def _params(a):
-    return preset(L=a.L, W=a.W, dx=a.dx, u_end=a.u_end, stop_after_events=1)
+    # the 2023 text's values, as every record of docs/performance.md
+    return preset("iwashita2023", L=a.L, W=a.W, dx=a.dx, u_end=a.u_end, stop_after_events=1)
 
 
 def run(a):

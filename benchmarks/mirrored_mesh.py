@@ -35,7 +35,8 @@ def main(argv=None) -> None:
     numerics = dict(numerics__integrator=a.integrator, numerics__relax="static",
                     numerics__half=a.mesh == "half")
     block = None
-    params = preset(u_end=a.u_end).replace(**numerics)
+    # the 2023 text's values, as every record of docs/performance.md
+    params = preset("iwashita2023", u_end=a.u_end).replace(**numerics)
     if a.mesh == "mirrored":
         if a.integrator == "explicit":  # the stencil assumes the usual cubes
             params = params.replace(numerics__operator="csr")

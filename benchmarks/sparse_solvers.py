@@ -4,9 +4,9 @@ The system of a backward-Euler step of size ``h`` (time units) is
 
     A(h) = diag(mass) + h C + h^2 K            (symmetric positive definite)
 
-for the default case (``skfric.presets.preset()``: L = 1, W = 2, H = 1, the paper's
-material) at mesh spacing ``dx``. The interface ``B`` is the 3 DOFs of every bottom node
-followed by the rod DOFs (the layout of ``skfric.stepping.implicit.interface_pgs``); the
+for the default block (``skfric.presets.preset("iwashita2023")``: L = 1, W = 2, H = 1,
+the paper's material as printed) at mesh spacing ``dx``. The interface ``B`` is the 3 DOFs
+of every bottom node followed by the rod DOFs (the layout of ``skfric.stepping.implicit.interface_pgs``); the
 rest is the interior ``I``. For every ``dx`` and candidate it measures
 
 * the factorisation of ``A(h)`` for each ``h``: wall and CPU time, the rise of the peak
@@ -144,7 +144,8 @@ def build_system(dx: float) -> System:
     from skfric.mesh import build_mesh
     from skfric.presets import preset
 
-    params = preset(dx=dx)
+    # the 2023 text's values, as every record of docs/performance.md
+    params = preset("iwashita2023", dx=dx)
     block = build_mesh(params.geometry, params.loading)
     matrices = assemble(block, params.material)
     bottom = (3 * np.asarray(block.bottom_nodes)[:, None] + np.arange(3)).ravel()

@@ -1,10 +1,17 @@
 """Named parameter sets.
 
-* ``iwashita2023`` -- the paper's Methods values (the default): ``nu = 0.34``,
+* ``iwashita2023-corrected`` -- the values the paper's FEM data were computed with, as its
+  Author Correction (Sci. Rep. 14, 5461, 2024) gives them, and the default:
+  ``V_rod = 2.83e-5``, ``eta1 = 1.41`` (``eta2 = eta1``), ``v_c = 4.81e-4``; the rest as
+  below. The correction also redrew the theory lines with these values.
+* ``iwashita2023`` -- the values as printed in the 2023 text (Methods): ``nu = 0.34``,
   ``eta1 = 2``, ``eta2 / eta1 = 1``, ``mu_S = 0.38``, ``mu_K = 0.1``, ``v_c = 3.4e-4``,
-  ``V_rod = 2e-5``, ``v_e / V_rod = 0.025`` (units ``H = rho = E = 1``).
-* ``iwashita2023-corrected`` -- the Author Correction (Sci. Rep. 14, 5461, 2024):
-  ``V_rod = 2.83e-5``, ``eta1 = 1.41`` (``eta2 = eta1``), ``v_c = 4.81e-4``; the rest as above.
+  ``V_rod = 2e-5``, ``v_e / V_rod = 0.025`` (units ``H = rho = E = 1``). It was the
+  default before; the docs' 3D results of "Reproducing the paper" and "Performance" are of
+  this set (their ``summary.json`` files say so by their values).
+
+Both have ``V_rod / v_c = 0.0588`` and ``eta1 V_rod = 4e-5``, so the quasi-static loading
+is the same; the inertia is not (the corrected rod is 1.41x faster in the same time unit).
 
 The default case is the paper's Fig. 2(a): ``L/H = 1``, ``W/H = 2``, ``P_ext/E = 0.006``,
 here at ``dx = H/10`` (the paper uses ``H/40``), pushed to ``U = DEFAULT_U_END``: what
@@ -20,19 +27,23 @@ from laws.spec import VE_OVER_VROD  # v_e / V_rod of the paper's regularised sta
 from .params import Geometry, Loading, Material, Numerics, SimulationParams
 
 _VALUES = {
-    "iwashita2023": dict(eta1=2.0, v_rod=2e-5, v_c=3.4e-4),
     "iwashita2023-corrected": dict(eta1=1.41, v_rod=2.83e-5, v_c=4.81e-4),
+    "iwashita2023": dict(eta1=2.0, v_rod=2e-5, v_c=3.4e-4),
 }
 
 PRESETS = tuple(_VALUES)
 
+#: The preset of ``skfric run``, ``sweep``, ``theory`` and :func:`preset` when none is named.
+DEFAULT_PRESET = "iwashita2023-corrected"
+
 #: Default final rod displacement of the default case: just past the first bulk slip
-#: (measured at dx = H/10: first peak mu_M = 0.2606 at U = 0.0299, the drop is over by
-#: U = 0.0302; the second peak, 0.2837, comes at U = 0.0572).
+#: (measured at dx = H/10, preset iwashita2023-corrected: first peak mu_M = 0.2607 at
+#: U = 0.0299, the drop is over by U = 0.0302; the second peak, 0.2976, comes at
+#: U = 0.0612. With iwashita2023: 0.2606 at U = 0.0299, then 0.2837 at U = 0.0572).
 DEFAULT_U_END = 0.032
 
 
-def preset(name: str = "iwashita2023", *, L: float = 1.0, W: float = 2.0, H: float = 1.0,
+def preset(name: str = DEFAULT_PRESET, *, L: float = 1.0, W: float = 2.0, H: float = 1.0,
            dx: float = 0.1, p_ext: float = 0.006, v_rod: float | None = None,
            law=None, u_end: float = DEFAULT_U_END, numerics: Numerics | None = None,
            snapshot_u=(), stop_after_events: int | None = None,
@@ -41,7 +52,9 @@ def preset(name: str = "iwashita2023", *, L: float = 1.0, W: float = 2.0, H: flo
 
     Parameters
     ----------
-    name : {"iwashita2023", "iwashita2023-corrected"}
+    name : str
+        One of :data:`PRESETS` (see the module's docstring); the default is
+        :data:`DEFAULT_PRESET`, ``"iwashita2023-corrected"``.
     L : float
         Block length along the push (units of the preset: ``H = 1`` by default).
     W : float
@@ -102,10 +115,10 @@ def preset(name: str = "iwashita2023", *, L: float = 1.0, W: float = 2.0, H: flo
 def default_params() -> SimulationParams:
     """The default case of ``skfric run``: the paper's Fig. 2(a) block at ``dx = H/10``.
 
-    Preset ``iwashita2023``, ``L = 1``, ``W = 2``, ``H = 1``, ``dx = 0.1``,
+    Preset :data:`DEFAULT_PRESET`, ``L = 1``, ``W = 2``, ``H = 1``, ``dx = 0.1``,
     ``p_ext = 0.006``, ``u_end =`` :data:`DEFAULT_U_END` (dimensionless units).
     """
-    return preset("iwashita2023", L=1.0, W=2.0, H=1.0, dx=0.1, p_ext=0.006,
+    return preset(DEFAULT_PRESET, L=1.0, W=2.0, H=1.0, dx=0.1, p_ext=0.006,
                   u_end=DEFAULT_U_END)
 
 
@@ -114,8 +127,9 @@ def default_params() -> SimulationParams:
 #: :class:`skfric.params.Numerics` below, and ``snapshot_du`` (a snapshot every
 #: ``snapshot_du`` of ``U`` up to ``u_end``).
 SETTINGS = ("preset", "L", "W", "H", "dx", "p_ext", "v_rod", "law", "u_end",
-            "stop_after_events", "until_stationary", "snapshot_u", "snapshot_du", "dt", "record_du", "integrator",
-            "dt_factor", "tol", "dt_max", "relax", "relax_ramp_t", "relax_hold_t", "half")
+            "stop_after_events", "until_stationary", "snapshot_u", "snapshot_du", "dt",
+            "record_du", "integrator", "dt_factor", "tol", "dt_max", "relax", "relax_ramp_t",
+            "relax_hold_t", "half")
 NUMERICS_SETTINGS = ("dt", "record_du", "integrator", "dt_factor", "tol", "dt_max", "relax",
                      "relax_ramp_t", "relax_hold_t", "half")
 
@@ -141,7 +155,7 @@ def from_settings(settings: dict) -> SimulationParams:
         raise ValueError(f"unknown setting(s) {', '.join(unknown)}; allowed: "
                          + ", ".join(SETTINGS))
     s = dict(settings)
-    name = s.pop("preset", "iwashita2023")
+    name = s.pop("preset", DEFAULT_PRESET)
     numerics = Numerics(**{k: s.pop(k) for k in NUMERICS_SETTINGS if k in s})
     for name_ in ("tol", "dt_max"):  # given, not defaulted: the explicit loops have none
         if name_ in settings and numerics.integrator != "adaptive":
@@ -155,4 +169,4 @@ def from_settings(settings: dict) -> SimulationParams:
 
 
 __all__ = ["preset", "default_params", "from_settings", "snapshots_every", "PRESETS",
-           "SETTINGS", "VE_OVER_VROD", "DEFAULT_U_END"]
+           "DEFAULT_PRESET", "SETTINGS", "VE_OVER_VROD", "DEFAULT_U_END"]

@@ -16,9 +16,10 @@ def test_default_case_reaches_a_bulk_slip_below_mu_s():
     assert result.mu_m, "no slip event before u_end"
     first = result.mu_m[0]
     assert mu_k < first < mu_s
-    # measured 0.260552; the CSR operator gives every digit, the implicit integrator at 300x
-    # +0.09 %: a change of the physics moves it by more than 1e-3
-    assert first == pytest.approx(0.26055, rel=1e-3)
+    # measured 0.260695 (preset iwashita2023-corrected; 0.260552 with iwashita2023, where
+    # the CSR operator gave every digit and the implicit integrator at 300x +0.09 %): a
+    # change of the physics moves it by more than 1e-3
+    assert first == pytest.approx(0.26069, rel=1e-3)
     i = np.searchsorted(s["U"], result.summary["U_at_mu_m"][0])
     # the bulk slip: just after the peak every loaded node slips at some record
     assert (s["slip_area"][i:] >= 0.99 * s["contact_area"][i:]).any()

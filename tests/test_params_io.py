@@ -95,7 +95,7 @@ def test_numpy_scalars_are_accepted_and_stored_as_python_numbers():
     """numpy ints and floats are numbers like Python's, and are stored as Python numbers so
     that to_dict() stays plain JSON."""
     p = preset(L=np.float64(1.0), W=np.int64(2), H=np.int32(1), dx=np.float64(0.1),
-               p_ext=np.float64(0.006), v_rod=np.float64(2e-5), u_end=np.float64(0.01),
+               p_ext=np.float64(0.006), v_rod=np.float64(2.83e-5), u_end=np.float64(0.01),
                snapshot_u=np.array([1e-3, 2e-3]), stop_after_events=np.int64(3),
                numerics=Numerics(safety=np.float64(0.8), relax_v_tol=np.int64(1),
                                  relax_t_max=np.float32(100.0), record_du=np.float64(1e-5)))
@@ -193,8 +193,8 @@ def test_default_params_is_the_cli_default_case():
     """default_params() and preset() stopped at u_end = 0.01, before the first bulk slip,
     while `skfric run` without flags goes to 0.032."""
     p = default_params()
-    assert p == skfric.preset() == preset("iwashita2023", L=1, W=2, H=1, dx=0.1, p_ext=0.006,
-                                          u_end=DEFAULT_U_END)
+    assert p == skfric.preset() == preset("iwashita2023-corrected", L=1, W=2, H=1, dx=0.1,
+                                          p_ext=0.006, u_end=DEFAULT_U_END)
     assert DEFAULT_U_END == 0.032 and p.u_end == DEFAULT_U_END
     assert (p.geometry.L, p.geometry.W, p.geometry.H, p.geometry.dx, p.loading.p_ext) == \
         (1.0, 2.0, 1.0, 0.1, 0.006)

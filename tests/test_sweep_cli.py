@@ -131,7 +131,7 @@ def test_a_rerun_with_another_p_ext_is_refused_then_recomputed(tmp_path, capsys)
 @pytest.mark.parametrize("flags, difference", [
     (["--dx", "0.05"], "dx stored 0.1, asked 0.05"),
     (["--law", "coulomb"], "law.name stored 'velocity-weakening', asked 'coulomb'"),
-    (["--preset", "iwashita2023-corrected"], "material.eta1 stored 2.0, asked 1.41"),
+    (["--preset", "iwashita2023"], "material.eta1 stored 1.41, asked 2.0"),
 ])
 def test_a_rerun_with_another_setting_is_refused(copy, capsys, flags, difference):
     """Catches a changed single-valued setting (--dx, --law, --preset) that left the case

@@ -15,11 +15,12 @@ import numpy as np
 from ..analysis import otsuki2013
 from ..analysis.common import CORRECTED, PAPER
 from ..analysis.models import ALPHA, MODELS
+from ..presets import DEFAULT_PRESET
 from .arglist import ListArg
 
 #: The flag (``args`` attribute) holding each model's thickness parameter.
 _ALPHA_FLAG = {"large-l": "alpha_a", "large-w": "alpha_b", "otsuki2013": "alpha_2013"}
-_PARAMS = {"iwashita2023": PAPER, "iwashita2023-corrected": CORRECTED}
+_PARAMS = {"iwashita2023-corrected": CORRECTED, "iwashita2023": PAPER}
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
@@ -50,9 +51,10 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     model.add_argument("--alpha-2013", type=float, default=ALPHA["otsuki2013"],
                        help="alpha of the otsuki2013 model (default "
                             f"{ALPHA['otsuki2013']:g}, the paper's)")
-    model.add_argument("--preset", choices=tuple(_PARAMS), default="iwashita2023",
-                       help="material and friction parameters (default iwashita2023, the "
-                            "paper's Methods values)")
+    model.add_argument("--preset", choices=tuple(_PARAMS), default=DEFAULT_PRESET,
+                       help=f"material and friction parameters (default {DEFAULT_PRESET}, "
+                            "the values of the paper's data; iwashita2023: as printed in "
+                            "its Methods)")
     sim = p.add_argument_group("1D simulation beside the theory")
     sim.add_argument("--simulate", action="store_true",
                      help="also run the 1D simulator of the model and print it side by side")
