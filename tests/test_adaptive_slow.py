@@ -17,6 +17,9 @@ import pytest
 import skfric
 from skfric.stepping.static import static_equilibrium
 
+#: the preset of the stored records (the 2023 text's values)
+PRESET = "iwashita2023"
+
 RESULTS = Path(__file__).resolve().parents[1] / "benchmarks" / "results" / "adaptive"
 
 #: case name of the records -> (block and pressure, U to run to, records file)
@@ -42,7 +45,7 @@ def _explicit_record(name: str, u_end: float, filename: str) -> dict:
 def test_every_bulk_slip_is_within_the_goal_of_the_explicit_loop(name):
     case, u_end, filename = CASES[name]
     reference = _explicit_record(name, u_end, filename)["bulk"]
-    params = skfric.preset(**case, u_end=u_end).replace(
+    params = skfric.preset(PRESET, **case, u_end=u_end).replace(
         numerics__relax="static", numerics__integrator="adaptive")
     summary = skfric.Simulation(params).run(threads=1).summary
     bulk = [e for e in summary["events"] if e["bulk"]]
@@ -61,7 +64,7 @@ def test_the_default_cases_critical_burst_runs_away_from_the_explicit_state():
     explicit loop's does: with the slip speeds' floor at ``V_rod`` (before
     ``SPEED_FLOOR_OVER_V_ROD``) each came ~0.25 time units early, the critical one was
     arrested and mu_M came 2.0 % high."""
-    params = skfric.preset(u_end=0.0602).replace(numerics__relax="static")
+    params = skfric.preset(PRESET, u_end=0.0602).replace(numerics__relax="static")
     explicit = skfric.Simulation(params)
     state = static_equilibrium(explicit.matrices, explicit.f_ext, explicit.block)
     source = explicit.loop
