@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import laws
-from skfric.analysis import PAPER, large_l, large_w, otsuki2013, plots, sim1d
+from skfric.analysis import CORRECTED, PAPER, large_l, large_w, otsuki2013, plots, sim1d
 from skfric.cli import theory as theory_cli
 
 
@@ -197,8 +197,12 @@ def test_theory_command_json(capsys):
                                  "0.012", "--json"])) == 0
     rows = json.loads(capsys.readouterr().out)
     assert [r["p_ext"] for r in rows] == [0.004, 0.012]
-    assert rows[1]["area_c"] == pytest.approx(large_l.critical_area(0.012, 4.0))
-    assert rows[1]["mu_m_asymptotic"] == pytest.approx(large_l.mu_m_asymptotic(0.012, 4.0))
+    # the default preset is the corrected one
+    assert rows[1]["area_c"] == pytest.approx(large_l.critical_area(0.012, 4.0,
+                                                                    params=CORRECTED))
+    assert rows[1]["mu_m_asymptotic"] == pytest.approx(
+        large_l.mu_m_asymptotic(0.012, 4.0, params=CORRECTED))
+    assert rows[1]["area_c"] != pytest.approx(large_l.critical_area(0.012, 4.0), rel=1e-3)
 
 
 def test_theory_command_table_simulate_and_plot(capsys, tmp_path):
@@ -210,6 +214,19 @@ def test_theory_command_table_simulate_and_plot(capsys, tmp_path):
     text = capsys.readouterr().out
     assert "whole interface slips" in text and "sim mu_M" in text
     assert out.stat().st_size > 1000 and paper.stat().st_size > 1000
+
+
+def test_a_1d_run_that_never_slips_stops_at_u_end(capsys):
+    """Catches a --simulate run without a bound: with the corrected parameters the large-W
+    chain at W/H = 2, P_ext/E = 0.001 slides steadily below v_c and never makes an event (it
+    ran on towards t = 1e7, gigabytes of records)."""
+    assert theory_cli.main(_cli(["--model", "large-w", "--W", "2", "--p-ext", "0.001",
+                                 "--simulate", "--dx", "0.1", "--u-end", "0.05",
+                                 "--json"])) == 0
+    row = json.loads(capsys.readouterr().out)[0]
+    assert row["sim_stopped"] == "u_end or t_end" and "sim_mu_m" not in row
+    with pytest.raises(ValueError, match="--u-end"):
+        theory_cli.main(_cli(["--simulate", "--u-end", "0"]))
 
 
 def test_theory_command_otsuki_columns(capsys):
@@ -258,10 +275,10 @@ def test_arrested_events_are_told_from_bulk_slips():
 
 def test_theory_command_reports_first_event_and_first_bulk_apart(capsys):
     """Catches ``skfric theory --simulate`` reporting an arrested first event as the bulk
-    slip's mu_M."""
+    slip's mu_M (the 2023 text's parameters: arrested, arrested, then bulk)."""
     assert theory_cli.main(_cli(["--model", "large-l", "--L", "3", "--p-ext", "0.007",
                                  "--simulate", "--dx", "0.1", "--stop-after-events", "3",
-                                 "--json"])) == 0
+                                 "--preset", "iwashita2023", "--json"])) == 0
     row = json.loads(capsys.readouterr().out)[0]
     assert row["sim_bulk"] is False and row["sim_bulk_cycles"] == [False, False, True]
     assert row["sim_mu_m"] == row["sim_mu_m_cycles"][0]

@@ -22,6 +22,12 @@ from .arglist import ListArg
 _ALPHA_FLAG = {"large-l": "alpha_a", "large-w": "alpha_b", "otsuki2013": "alpha_2013"}
 _PARAMS = {"iwashita2023-corrected": CORRECTED, "iwashita2023": PAPER}
 
+#: Rod displacement at which a 1D run beside the theory stops without its events. The first
+#: event of the paper's cases comes at U/H ~ 0.01-0.05; the large-W chain at W/H = 2,
+#: P_ext/E = 0.001 with the corrected set slides steadily below v_c and never makes one (a
+#: 1D run to U = 0.5 takes 2.6 s there).
+SIMULATE_U_END = 0.5
+
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
     """Add the ``theory`` subcommand to an argparse ``subparsers`` object; return it."""
@@ -63,6 +69,10 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     sim.add_argument("--stop-after-events", type=int, default=1, metavar="N",
                      help="with --simulate, stop once N slip events (bulk or arrested) are "
                           "over (default 1)")
+    sim.add_argument("--u-end", type=float, default=SIMULATE_U_END, metavar="U",
+                     help="with --simulate, stop at this rod displacement U/H if the events "
+                          f"are not over by then (default {SIMULATE_U_END:g}: a chain that "
+                          "slides steadily never makes one)")
     out = p.add_argument_group("output")
     out.add_argument("--json", action="store_true", help="print JSON instead of a table")
     out.add_argument("--plot", default=None, metavar="FILE",
@@ -98,11 +108,12 @@ def predict(model: str, p_ext, size: float, alpha: float, params=PAPER) -> list[
     return rows
 
 
-def _simulate(model, p, size, alpha, params, dx, n_events):
+def _simulate(model, p, size, alpha, params, dx, n_events, u_end):
     from ..analysis import sim1d
 
     t0 = time.perf_counter()
-    run = sim1d.run_model(model, p, size, alpha, dx=dx, params=params, n_events=n_events)
+    run = sim1d.run_model(model, p, size, alpha, dx=dx, params=params, n_events=n_events,
+                          u_end=u_end)
     wall = time.perf_counter() - t0
     out = {"sim_wall_s": wall, "sim_steps": run.steps, "sim_dt": run.dt,
            "sim_stopped": run.stopped}
@@ -164,6 +175,8 @@ def _check(args) -> None:
     if args.stop_after_events < 1:
         raise ValueError(f"--stop-after-events = {args.stop_after_events} is outside the "
                          "allowed range: integers >= 1")
+    if not (np.isfinite(args.u_end) and args.u_end > 0):
+        raise ValueError(f"--u-end = {args.u_end:g} is outside the allowed range (0, inf)")
 
 
 def _plots(args, rows, size: float, alpha: float, params) -> list[str]:
@@ -200,7 +213,7 @@ def main(args) -> int:
     if args.simulate:
         for r in rows:
             r.update(_simulate(model, r["p_ext"], size, alpha, params, args.dx,
-                               args.stop_after_events))
+                               args.stop_after_events, args.u_end))
     if args.json:
         print(json.dumps(rows, indent=2))
     else:
