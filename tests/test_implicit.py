@@ -37,8 +37,10 @@ def test_condensed_relaxation_reaches_the_explicit_static_state():
 
     The static state does not depend on the damping, so both must reach the same one:
     frictionless (a unique linear static problem up to rigid in-plane slides, removed here)
-    and relaxed to rest (t = 60: the slowest mode has decayed to 1e-11). Measured agreement
-    5e-11 relative; a wrong load, contact or stiffness term in either loop fails 1e-8.
+    and relaxed to rest (t = 85: the slowest mode, whose decay rate is proportional to
+    eta1, has decayed to about 1e-11 with the default eta1 = 1.41; t = 60 was enough for
+    eta1 = 2). Measured agreement 5e-11 relative at eta1 = 2, t = 60; a wrong load, contact
+    or stiffness term in either loop fails 1e-8.
     """
     frictionless = preset(L=0.2, W=0.2, dx=0.1, law=laws.ConstantFriction(0.0))
     explicit = skfric.Simulation(frictionless)
@@ -47,8 +49,8 @@ def test_condensed_relaxation_reaches_the_explicit_static_state():
     assert isinstance(sim.loop, ImplicitViscosityLoop)
     assert elastic_dt(sim.matrices) > 50 * sim.dt_stable  # the viscous limit is the binding one
     points = explicit.block.mesh.p.T
-    u_ex = _without_rigid_slides(_relaxed(explicit.loop, 60.0), points)
-    u_im = _without_rigid_slides(_relaxed(sim.loop, 60.0), points)
+    u_ex = _without_rigid_slides(_relaxed(explicit.loop, 85.0), points)
+    u_im = _without_rigid_slides(_relaxed(sim.loop, 85.0), points)
     assert np.max(np.abs(u_im - u_ex)) < 1e-8 * np.max(np.abs(u_ex))
 
 

@@ -94,8 +94,10 @@ def test_every_integrator_starts_the_push_from_the_same_state():
 
 
 def test_static_state_is_where_the_frictionless_relaxation_ends():
-    """The direct solve and the explicit loop relaxed to rest without friction (t = 60,
-    as in ``tests/test_implicit.py``) agree to 1e-8 after removing rigid in-plane slides.
+    """The direct solve and the explicit loop relaxed to rest without friction (t = 85,
+    as in ``tests/test_implicit.py``) agree to 1e-8 after removing rigid in-plane slides
+    (measured 1.2e-10 with eta1 = 1.41; at t = 60 it was 4.9e-8, the slowest mode not yet
+    decayed).
     Catches a solve of another problem (wrong constraints, load or matrix) than the one
     the loop steps."""
     params = preset(L=0.2, W=0.2, dx=0.1, law=laws.ConstantFriction(0.0))
@@ -103,7 +105,7 @@ def test_static_state_is_where_the_frictionless_relaxation_ends():
     points = sim.block.mesh.p.T
     solved = _without_rigid_slides(
         static_equilibrium(sim.matrices, sim.f_ext, sim.block).u, points)
-    relaxed = _without_rigid_slides(_relaxed(sim.loop, 60.0), points)
+    relaxed = _without_rigid_slides(_relaxed(sim.loop, 85.0), points)
     assert np.max(np.abs(relaxed - solved)) < 1e-8 * np.max(np.abs(solved))
 
 

@@ -109,7 +109,7 @@ def test_the_key_covers_every_setting_but_the_extendable_ones():
     for extended in ({"u_end": 0.5}, {"stop_after_events": 2}, {"snapshot_du": 1e-3}):
         assert Case("a", {**base, **extended}).key() == key, extended
     for changed in ({"p_ext": 0.01}, {"dx": 0.05}, {"law": "coulomb"}, {"W": 1.0},
-                    {"preset": "iwashita2023-corrected"}, {"record_du": 1e-4}):
+                    {"preset": "iwashita2023"}, {"record_du": 1e-4}):
         assert Case("a", {**base, **changed}).key() != key, changed
     assert sweep.differences(Case("a", base).params().to_dict(),
                              Case("a", {**base, "p_ext": 0.01}).params().to_dict()) == [
