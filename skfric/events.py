@@ -30,9 +30,12 @@ slip speed) is split into stick-slip cycles at the drops of ``F_T/F_N``:
   after the first cycle (which starts from the relaxed state and is never part of it) have
   ``mu_M`` within ``stationary_rtol`` (relative) of their mean and show no trend (they do not
   rise or fall monotonically by more than :data:`TREND_RTOL` of their mean): a slowly
-  ratcheting sequence is not stationary however close its neighbours are. The **stationary**
-  ``mu_M`` (and ``A_c``) is then the mean over those last bulk events (not over earlier
-  ones that happen to lie within the tolerance: they may belong to the approach).
+  ratcheting sequence is not stationary however close its neighbours are. A sequence that
+  alternates between two values (period 2: each of the last four within ``stationary_rtol``
+  of the one two before it, the four without a trend) is stationary too: the default case
+  at ``dx = H/10`` repeats 0.2976, 0.2938, 0.2976, 0.2938. The **stationary** ``mu_M``
+  (and ``A_c``) is then the mean over those last bulk events (not over earlier ones that
+  happen to lie within the tolerance: they may belong to the approach).
 
 All quantities are dimensionless ratios (``F_T/F_N``, ``A/A_0`` with ``A_0 = L W``) except
 ``U`` (length) and ``t`` (time), which keep the units of the run.
@@ -173,6 +176,9 @@ class Stationary:
         Mean ``A_c/A_0`` at the crossing of ``v_quasi`` (NaN when an event lacks it).
     cycles : tuple of int
         The cycles (``Event.cycle``) averaged.
+    period : int
+        1 when every bulk slip repeats the last, 2 when they alternate between two (the
+        means are then over two periods).
     """
 
     mu_m: float
@@ -181,6 +187,7 @@ class Stationary:
     area_c_std: float
     area_c_crossing: float
     cycles: tuple[int, ...]
+    period: int = 1
 
 
 @dataclasses.dataclass(frozen=True)
@@ -234,6 +241,7 @@ class EventAnalysis:
             "A_c_crossing_stationary": None if st is None else _finite_or_none(
                 st.area_c_crossing),
             "stationary_cycles": [] if st is None else list(st.cycles),
+            "stationary_period": None if st is None else st.period,
             "event_settings": dict(self.settings),
         }
 
@@ -355,24 +363,35 @@ def stationary(events, rtol: float = DEFAULT_STATIONARY_RTOL) -> Stationary | No
     Returns
     -------
     Stationary or None
-        None unless the last :data:`STATIONARY_CYCLES` bulk events are within ``rtol`` of
-        their mean and show no trend (:data:`TREND_RTOL`); else their means and spreads.
+        Period 1 when the last :data:`STATIONARY_CYCLES` bulk events are within ``rtol`` of
+        their mean and show no trend (:data:`TREND_RTOL`); else period 2 when the last four
+        alternate (each within ``rtol`` of the mean from the one two before it, and the
+        four without a trend); else None. The means and spreads are over those events.
     """
-    tail = [e for e in events if e.bulk and e.cycle > 0][-STATIONARY_CYCLES:]
-    if len(tail) < STATIONARY_CYCLES:
-        return None
-    mu = np.array([e.mu_m for e in tail])
-    steps = np.diff(mu)
-    trend = (np.all(steps > 0) or np.all(steps < 0)) and \
-        abs(mu[-1] - mu[0]) > TREND_RTOL * mu.mean()
-    if trend or np.any(np.abs(mu - mu.mean()) > rtol * mu.mean()):
+    later = [e for e in events if e.bulk and e.cycle > 0]
+    for period, n in ((1, STATIONARY_CYCLES), (2, 4)):
+        tail = later[-n:]
+        if len(tail) < n:
+            return None
+        mu = np.array([e.mu_m for e in tail])
+        spread = np.abs(mu - mu.mean()) if period == 1 else np.abs(mu[2:] - mu[:-2])
+        if not _trend(mu) and np.all(spread <= rtol * mu.mean()):
+            break
+    else:
         return None
     ac = np.array([e.area_c for e in tail])
     crossing = np.array([e.area_c_crossing for e in tail])
     return Stationary(mu_m=float(mu.mean()), mu_m_std=float(mu.std()),
                       area_c=float(ac.mean()), area_c_std=float(ac.std()),
                       area_c_crossing=float(crossing.mean()),
-                      cycles=tuple(e.cycle for e in tail))
+                      cycles=tuple(e.cycle for e in tail), period=period)
+
+
+def _trend(mu: np.ndarray) -> bool:
+    """A monotone rise or fall by more than :data:`TREND_RTOL` of the mean."""
+    steps = np.diff(mu)
+    return bool((np.all(steps > 0) or np.all(steps < 0))
+                and abs(mu[-1] - mu[0]) > TREND_RTOL * mu.mean())
 
 
 def default_v_quasi(params: dict) -> float:
@@ -419,7 +438,8 @@ def summary_entries(result, **settings) -> dict:
     latter None where the speed never crosses ``v_quasi``), ``stationary``, ``mu_m_stationary``,
     ``mu_m_stationary_std``, ``A_c_stationary``, ``A_c_stationary_std``,
     ``A_c_crossing_stationary``,
-    ``stationary_cycles``, ``event_settings``. Keyword arguments go to :func:`analyse`.
+    ``stationary_cycles``, ``stationary_period``, ``event_settings``. Keyword arguments go
+    to :func:`analyse`.
     """
     return analyse(result, **settings).summary()
 

@@ -434,8 +434,9 @@ class SimulationParams:
     until_stationary : int or None
         Stop earlier than ``u_end`` once the bulk cycles are stationary
         (:func:`skfric.events.stationary`: the last three bulk ``mu_M`` after the first
-        cycle within 0.5 % and no trend), or once this many bulk events are over (the cap,
-        at least 4: the first cycle and three more); None does not test.
+        cycle within 0.5 % and no trend, or the last four alternating between two values),
+        or once this many bulk events are over (the cap, at least 4: the first cycle and
+        three more); None does not test.
     """
 
     geometry: Geometry = dataclasses.field(default_factory=Geometry)

@@ -125,6 +125,20 @@ def test_a_ratcheting_sequence_is_not_stationary_until_it_stops_drifting():
         == (1, 2, 3)
     # two equal events after the first are not three
     assert _stationary_of([0.30, 0.28, 0.28]) is None
+    assert _stationary_of([0.30, 0.28, 0.28, 0.28]).period == 1
+
+
+def test_an_alternating_sequence_is_stationary_with_period_two():
+    """The default case at H/10 (corrected preset) alternates: its later bulk mu_M are
+    0.2976, 0.2938, 0.2976, 0.2938, 0.86 % from the mean of the last three (outside 0.5 %)."""
+    st = _stationary_of([0.2607, 0.2976, 0.2938, 0.2976, 0.2938])
+    assert st.period == 2 and st.cycles == (1, 2, 3, 4)
+    assert st.mu_m == pytest.approx(0.2957, abs=1e-12) and st.mu_m_std == pytest.approx(0.0019)
+    # one period is not enough, and a ratchet in steps of 0.1 % is a trend, not a period
+    assert _stationary_of([0.2607, 0.2976, 0.2938, 0.2976]) is None
+    assert _stationary_of([0.30, 0.2800, 0.2803, 0.2806, 0.2809]) is None
+    # alternating values drifting apart by more than 0.5 % over a period are not stationary
+    assert _stationary_of([0.2607, 0.2976, 0.2938, 0.2996, 0.2918]) is None
     series, _ = _sawtooth([(mu, 0.1, 0.4, 30, "bulk") for mu in [0.30, 0.33]])
     a = events.analyse_series(series, 2.0, V_QUASI)
     assert a.stationary is None

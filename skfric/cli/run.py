@@ -142,8 +142,9 @@ def _report(result, out: Path, wall: float, adaptive: bool) -> None:
         print(areas)
     if s["stationary"]:
         cycles = ", ".join(str(c) for c in s["stationary_cycles"])
+        alternating = ", alternating between two values" if s["stationary_period"] == 2 else ""
         print(f"stationary: mu_M = {s['mu_m_stationary']:.4f} +- "
-              f"{s['mu_m_stationary_std']:.4f} over cycles {cycles}")
+              f"{s['mu_m_stationary_std']:.4f} over cycles {cycles}{alternating}")
     if s["stopped_by"] == "bulk_cap":
         print(f"not stationary after {s['n_bulk']} bulk events (the --until-stationary cap)")
     print(f"max F_T/F_N = {s['max_ratio']:.4f}; {s['steps']} steps, "

@@ -147,7 +147,8 @@ def table() -> tuple[SettingFlag, ...]:
                     "stick-slip events are over", unset="run to --u-end"),
         SettingFlag("until_stationary", stages, int, "N", "stop before --u-end once the bulk "
                     "cycles are stationary (the last three bulk mu_M after the first within "
-                    "0.5 %% and no trend) or N bulk events are over (N >= 4)",
+                    "0.5 %% and no trend, or the last four alternating) or N bulk events are "
+                    "over (N >= 4)",
                     unset="no stationarity test"),
         # a list of instants belongs to one run: sweeping it would give each case one instant
         SettingFlag("snapshot_u", stages, float, "U", "rod displacements at which interface "
