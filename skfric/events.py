@@ -65,7 +65,7 @@ QUASI_OVER_VROD = 5.0
 #: 0.5 %, the accuracy asked of the adaptive integrator's mu_M at H/10.
 DEFAULT_STATIONARY_RTOL = 0.005
 
-#: A monotone rise or fall of the last :data:`STATIONARY_CYCLES` mu_M larger than this
+#: A monotone rise or fall of the tested mu_M (the last three, or four) larger than this
 #: fraction of their mean is a trend (a fifth of the default tolerance: a drift of 0.05 %
 #: per cycle is too slow to move a mean by the tolerance within ten cycles).
 TREND_RTOL = 0.001
@@ -365,8 +365,9 @@ def stationary(events, rtol: float = DEFAULT_STATIONARY_RTOL) -> Stationary | No
     Stationary or None
         Period 1 when the last :data:`STATIONARY_CYCLES` bulk events are within ``rtol`` of
         their mean and show no trend (:data:`TREND_RTOL`); else period 2 when the last four
-        alternate (each within ``rtol`` of the mean from the one two before it, and the
-        four without a trend); else None. The means and spreads are over those events.
+        alternate (each differs from the one two before it by at most ``rtol`` times their
+        mean, and the four show no trend); else None. The means and spreads are over those
+        events.
     """
     later = [e for e in events if e.bulk and e.cycle > 0]
     for period, n in ((1, STATIONARY_CYCLES), (2, 4)):
