@@ -122,7 +122,8 @@ def settings_key(description: dict) -> str:
     """SHA-256 of a parameter description without the parameters a resume may extend.
 
     Two runs with the same key differ at most in ``u_end``, ``stop_after_events``,
-    ``until_stationary`` and ``snapshot_u`` (:data:`skfric.checkpoint.EXTENDABLE`), so one can continue the other.
+    ``until_stationary`` and ``snapshot_u`` (:data:`skfric.checkpoint.EXTENDABLE`), so one
+    can continue the other.
     Numerics fields added later (:data:`skfric.params.ADDED_NUMERICS`) count only where
     they differ from their defaults, so the key of an earlier sweep's case stays.
 
