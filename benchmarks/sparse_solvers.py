@@ -7,7 +7,8 @@ The system of a backward-Euler step of size ``h`` (time units) is
 for the default block (``skfric.presets.preset("iwashita2023")``: L = 1, W = 2, H = 1,
 the paper's material as printed) at mesh spacing ``dx``. The interface ``B`` is the 3 DOFs
 of every bottom node followed by the rod DOFs (the layout of
-``skfric.stepping.implicit.interface_pgs``); the rest is the interior ``I``. For every ``dx`` and candidate it measures
+``skfric.stepping.implicit.interface_pgs``); the rest is the interior ``I``. For every
+``dx`` and candidate it measures
 
 * the factorisation of ``A(h)`` for each ``h``: wall and CPU time, the rise of the peak
   resident memory over the resident memory before it (``VmHWM - VmRSS`` from

@@ -6,11 +6,15 @@ import dataclasses
 
 import laws
 
-from .. import presets
+from .. import checkpoint, presets
 from .errors import UsageError
 
-#: Settings a resumed run may change (it goes further, or records more on the way).
-EXTENDABLE = ("u_end", "stop_after_events", "until_stationary", "snapshot_u", "snapshot_du")
+#: Settings a resumed run may change (it goes further, or records more on the way): the
+#: checkpoint's extendable parameters and the command line's ``snapshot_du``.
+EXTENDABLE = checkpoint.EXTENDABLE + ("snapshot_du",)
+
+#: The extendable parameters taken as given (the snapshots are merged with the stored ones).
+_REPLACED = tuple(k for k in checkpoint.EXTENDABLE if k != "snapshot_u")
 
 
 def law_text(law) -> str:
@@ -76,8 +80,7 @@ def resume_params(args, given: dict, stored):
                          "from them: " + "; ".join(differ) + ". Only --u-end, "
                          "--stop-after-events, --until-stationary, --snapshot-u and "
                          "--snapshot-du may change")
-    changes = {k: given[k] for k in ("u_end", "stop_after_events", "until_stationary")
-               if k in given}
+    changes = {k: given[k] for k in _REPLACED if k in given}
     u_end = changes.get("u_end", stored.u_end)
     snapshots = tuple(given.get("snapshot_u", ()))
     if "snapshot_du" in given:
