@@ -45,7 +45,7 @@ DEFAULT_U_END = 0.032
 
 def preset(name: str = DEFAULT_PRESET, *, L: float = 1.0, W: float = 2.0, H: float = 1.0,
            dx: float = 0.1, p_ext: float = 0.006, v_rod: float | None = None,
-           law=None, u_end: float = DEFAULT_U_END, numerics: Numerics | None = None,
+           rod_side: float | None = None, law=None, u_end: float = DEFAULT_U_END, numerics: Numerics | None = None,
            snapshot_u=(), stop_after_events: int | None = None,
            until_stationary: int | None = None) -> SimulationParams:
     """Parameters of a named preset, with the block and the load chosen by the caller.
@@ -67,6 +67,9 @@ def preset(name: str = DEFAULT_PRESET, *, L: float = 1.0, W: float = 2.0, H: flo
         Top pressure in units of ``E``.
     v_rod : float or None
         Rod speed; None takes the preset's. The law's ``v_e`` follows ``0.025 v_rod``.
+    rod_side : float or None
+        Side of the square rod, a whole number of ``dx``; None means ``0.1 H`` (the
+        paper's). See :class:`skfric.params.Loading`.
     u_end : float
         See :class:`skfric.params.SimulationParams`; defaults to :data:`DEFAULT_U_END`,
         just past the first bulk slip of the default case.
@@ -102,7 +105,7 @@ def preset(name: str = DEFAULT_PRESET, *, L: float = 1.0, W: float = 2.0, H: flo
     return SimulationParams(
         geometry=Geometry(L=L, W=W, H=H, dx=dx),
         material=Material(E=1.0, nu=0.34, rho=1.0, eta1=values["eta1"], eta2=values["eta1"]),
-        loading=Loading(p_ext=p_ext, v_rod=v_rod),
+        loading=Loading(p_ext=p_ext, v_rod=v_rod, rod_side=rod_side),
         law=law,
         numerics=numerics or Numerics(),
         u_end=u_end,
@@ -126,7 +129,7 @@ def default_params() -> SimulationParams:
 #: :func:`preset` (with ``preset`` for its name and ``law`` as a spec string), the fields of
 #: :class:`skfric.params.Numerics` below, and ``snapshot_du`` (a snapshot every
 #: ``snapshot_du`` of ``U`` up to ``u_end``).
-SETTINGS = ("preset", "L", "W", "H", "dx", "p_ext", "v_rod", "law", "u_end",
+SETTINGS = ("preset", "L", "W", "H", "dx", "p_ext", "v_rod", "rod_side", "law", "u_end",
             "stop_after_events", "until_stationary", "snapshot_u", "snapshot_du", "dt",
             "record_du", "integrator", "dt_factor", "tol", "dt_max", "relax", "relax_ramp_t",
             "relax_hold_t", "half")

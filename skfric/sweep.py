@@ -67,7 +67,8 @@ from .params import ADDED_NUMERICS, count
 #: ``relax_hold_t`` and ``half`` (a bool; :class:`skfric.params.Numerics`) and
 #: ``snapshot_du`` (snapshots every ``snapshot_du`` of ``U`` up to ``u_end``). A setting a
 #: case does not give keeps the preset's default.
-SETTINGS = ("preset", "L", "W", "H", "dx", "p_ext", "v_rod", "u_end", "stop_after_events",
+SETTINGS = ("preset", "L", "W", "H", "dx", "p_ext", "v_rod", "rod_side", "u_end",
+            "stop_after_events",
             "until_stationary", "law", "dt", "record_du", "snapshot_du", "integrator",
             "dt_factor", "tol", "dt_max", "relax", "relax_ramp_t", "relax_hold_t", "half")
 

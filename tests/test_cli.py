@@ -258,6 +258,25 @@ def test_default_folder_names_the_law_and_integrator_and_is_never_overwritten(
     assert "implicit50" in default_out(from_settings(given), given).name
     given = {"relax": "static"}
     assert default_out(from_settings(given), given).name.endswith("_relax-static")
+    given = {"rod_side": 0.2}
+    assert default_out(from_settings(given), given).name.endswith("_rod0.2")
+
+
+def test_rod_side_flag_sets_a_rod_of_whole_cells(capsys):
+    """Catches a ``--rod-side`` that is parsed but not passed on to the mesh: a rod of side
+    0.2 at dx = 0.1 holds the 3 x 3 nodes of the face y = 0 centred at (W/2, H/2), the
+    default rod (0.1 H) the single node there; a side of 1.5 dx is refused by name."""
+    from skfric.mesh import build_mesh
+    from skfric.presets import from_settings
+    for side, count in ((None, 1), (0.2, 9)):
+        p = from_settings({} if side is None else {"rod_side": side})
+        block = build_mesh(p.geometry, p.loading)
+        xyz = block.mesh.p[:, block.rod_nodes]
+        assert block.rod_nodes.size == count
+        assert np.allclose(xyz[1], 0.0)
+        assert np.allclose(xyz[[0, 2]].mean(axis=1), [1.0, 0.5])
+    code, err = _exit_code(["run", "--rod-side", "0.15", "--u-end", "1e-5"], capsys)
+    assert code == 2 and "rod_side" in err
 
 
 # ------------------------------------------------------------------ conventions

@@ -47,6 +47,8 @@ def default_out(params, given: dict) -> Path:
         folder += f"_H{g.H:g}"
     if load.v_rod != default.loading.v_rod:
         folder += f"_V{load.v_rod:g}"
+    if load.rod_side is not None:
+        folder += f"_rod{load.rod_side:g}"
     if "law" in given:
         folder += f"_law-{_law_tag(given['law'])}"
     if num.integrator == "implicit":

@@ -134,6 +134,9 @@ def table() -> tuple[SettingFlag, ...]:
         SettingFlag("dx", block, float, "DX", "cube side of the mesh"),
         SettingFlag("p_ext", block, float, "P", "top pressure P_ext/E"),
         SettingFlag("v_rod", block, float, "V", "rod speed V_rod", unset="the preset's"),
+        SettingFlag("rod_side", block, float, "SIDE", "side of the square rod, a whole "
+                    "number of --dx, centred on the face y = 0",
+                    unset="0.1 H, the paper's"),
         SettingFlag("law", block, str, "SPEC", "friction law, NAME or NAME:key=value,..., "
                     "e.g. coulomb:mu_s=0.38,mu_k=0.1",
                     unset="the preset's velocity-weakening law, "

@@ -13,7 +13,7 @@ from . import settings
 NAME_ORDER = ("preset", "L", "W", "H", "p_ext", "v_rod", "u_end", "stop_after_events",
               "until_stationary", "law",
               "dx", "dt", "integrator", "dt_factor", "record_du", "snapshot_du", "relax",
-              "relax_ramp_t", "relax_hold_t", "tol", "dt_max", "half")
+              "relax_ramp_t", "relax_hold_t", "tol", "dt_max", "half", "rod_side")
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
