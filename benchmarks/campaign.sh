@@ -1,0 +1,36 @@
+#!/usr/bin/env bash
+# The reproduction campaign's sweeps (docs: Reproducing the paper, "The campaign").
+#
+#   benchmarks/campaign.sh FAMILY [RUNS]
+#
+# runs the sweep of FAMILY into RUNS/FAMILY (default RUNS: ~/skfric-runs/campaign). Every
+# case: preset iwashita2023-corrected (the default), the frictionless static relaxation,
+# then the push until the bulk cycles are stationary or 6 bulk events are over.
+#
+# Running the same command again skips the finished cases and resumes the others from
+# their checkpoints. The finished cases' case.json and summary.json are kept in the
+# repository (benchmarks/results/campaign/FAMILY, by benchmarks/keep_campaign.py); on a
+# new machine, copy that folder to RUNS/FAMILY first and the sweep computes only the rest.
+#
+# Families (dx = H/10 as h10-*, H/20 as h20-*):
+#   *-W      Figs. 2(c), 3(d): L/H = 1, W/H in {1, 2, 4, 8}
+#   *-L      Figs. 2(b), 3(c): W/H = 1, L/H in {2, 4, 8} (L/H = 1 is the W family's W/H = 1)
+#   *-rod    the rod's side, 0.1 H and 0.2 H, for W/H = 2 and 4 at P_ext/E = 0.006
+# each at P_ext/E in {0.002, 0.004, 0.006, 0.008, 0.012} (the rod family at 0.006 only).
+set -euo pipefail
+family=${1:?usage: benchmarks/campaign.sh FAMILY [RUNS]}
+runs=${2:-$HOME/skfric-runs/campaign}
+pressures="0.002 0.004 0.006 0.008 0.012"
+case $family in
+  h10-*) dx=0.1 ;;
+  h20-*) dx=0.05 ;;
+  *) echo "unknown family $family (h10-W, h10-L, h10-rod, h20-W, h20-L, h20-rod)" >&2; exit 2 ;;
+esac
+case ${family#*-} in
+  W) grid=(--L 1 --W 1 2 4 8 --p-ext $pressures) ;;
+  L) grid=(--W 1 --L 2 4 8 --p-ext $pressures) ;;
+  rod) grid=(--W 2 4 --rod-side 0.1 0.2 --p-ext 0.006) ;;
+  *) echo "unknown family $family" >&2; exit 2 ;;
+esac
+exec skfric sweep "${grid[@]}" --dx $dx --relax static --until-stationary 6 --u-end 0.4 \
+  --checkpoint-every-s 300 --out "$runs/$family" "${@:3}"
