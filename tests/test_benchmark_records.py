@@ -132,3 +132,33 @@ def test_a_continuation_perturbs_the_state_as_its_name_says():
     assert np.all(du == 0.0) and np.std(dv) == pytest.approx(2e-7, rel=0.1)
     assert not np.array_equal(perturbed("tol1e-3/nudge1e-3@2")[0],
                               perturbed("tol1e-3/nudge1e-3@1")[0])
+
+
+def test_keep_campaign_keeps_only_completed_cases_and_a_rerun_skips_them(tmp_path):
+    """Catches a kept campaign folder that a rerun of its sweep would recompute (a kept case
+    must count as finished with its two files alone), a kept unfinished case, and a table
+    row whose numbers are not the summary's."""
+    keep = _benchmark("keep_campaign")
+    from skfric.sweep import Case, case_state
+    stored = json.loads((ROOT / "benchmarks/results/campaign/relax-W2-P0.006-h10/"
+                         "relax-static.json").read_text())
+    settings = {"relax": "static", "until_stationary": 5, "u_end": 0.2}
+    case = Case("relax-static", settings)
+    runs = tmp_path / "runs"
+    done = runs / "cases" / case.name
+    done.mkdir(parents=True)
+    from skfric.sweep import write_case_record
+    write_case_record(done, case, case.params())
+    (done / "summary.json").write_text(json.dumps(stored))
+    (done / "timeseries.npz").write_bytes(b"not kept")
+    pending = runs / "cases" / "pending"
+    pending.mkdir()
+    (pending / "summary.json").write_text(json.dumps({**stored, "status": "interrupted"}))
+    kept = tmp_path / "kept"
+    assert keep.keep(runs, kept) == ["relax-static"]
+    assert sorted(p.name for p in (kept / "cases" / case.name).iterdir()) == list(keep.KEPT)
+    assert case_state(case, kept).status == "completed"
+    cells = keep.table([kept]).splitlines()[2].split(" | ")
+    assert cells[7] == "0.2923 (0.0340)"  # the first bulk event, at its U
+    assert cells[8] == "0.2960 ± 0.0022 (period 2)"
+    assert cells[9] == "0.590, 0.588" and cells[11] == "5 / 5" and cells[12] == "bulk_cap"
