@@ -105,7 +105,8 @@ class RunPoint:
     Attributes
     ----------
     name : str
-    result : Result
+    result : Result or KeptRun
+        The run (its ``summary`` gives the parameters).
     L, W, H, p_ext, dx : float
         Block (length), pressure (stress units) and mesh.
     mu_m, area_c : float or None
@@ -133,21 +134,54 @@ class RunPoint:
     family: tuple
 
 
-def run_point(result: Result, name: str = "", **settings) -> RunPoint:
-    """Reduce a run to a :class:`RunPoint` (event analysis with ``settings``, see
-    :func:`skfric.events.analyse`)."""
+@dataclasses.dataclass(frozen=True)
+class KeptRun:
+    """A run kept as its ``summary.json`` alone (a campaign's kept case, without its series):
+    enough for the collective figures, which need the parameters and the recorded events.
+
+    Attributes
+    ----------
+    summary : dict
+        The run's ``summary.json``.
+    """
+
+    summary: dict
+
+
+def _point(result, name, mu, area_c, mu_std, area_std, stationary) -> RunPoint:
     p = result.summary["params"]
     g, lo = p["geometry"], p["loading"]
-    a = ev.analyse(result, **settings)
-    mu, ac, stationary = a.best_mu_m()
-    st = a.stationary
     law = tuple(sorted((k, v) for k, v in p["law"].items()))
     mat = tuple(sorted(p["material"].items()))
     family = (law, mat, lo["v_rod"], g["dx"], g["H"])
     return RunPoint(name=name, result=result, L=g["L"], W=g["W"], H=g["H"], p_ext=lo["p_ext"],
-                    dx=g["dx"], mu_m=mu, area_c=ac,
-                    mu_m_std=st.mu_m_std if st else 0.0, area_c_std=st.area_c_std if st else 0.0,
+                    dx=g["dx"], mu_m=mu, area_c=area_c, mu_m_std=mu_std, area_c_std=area_std,
                     stationary=stationary, family=family)
+
+
+def run_point(result: Result, name: str = "", **settings) -> RunPoint:
+    """Reduce a run to a :class:`RunPoint` (event analysis with ``settings``, see
+    :func:`skfric.events.analyse`)."""
+    a = ev.analyse(result, **settings)
+    mu, ac, stationary = a.best_mu_m()
+    st = a.stationary
+    return _point(result, name, mu, ac, st.mu_m_std if st else 0.0,
+                  st.area_c_std if st else 0.0, stationary)
+
+
+def kept_point(summary: dict, name: str = "") -> RunPoint:
+    """A :class:`RunPoint` from a ``summary.json`` alone: the event analysis the run
+    recorded (its ``event_settings``), with the same choice as :func:`run_point` (the
+    stationary values, else the last bulk event's, else the last event's)."""
+    if summary.get("stationary"):
+        values = (summary["mu_m_stationary"], summary["A_c_stationary"],
+                  summary["mu_m_stationary_std"], summary["A_c_stationary_std"], True)
+    else:
+        events = summary.get("events", [])
+        pool = [e for e in events if e["bulk"]] or events
+        values = ((pool[-1]["mu_m"], pool[-1]["area_c"], 0.0, 0.0, False) if pool
+                  else (None, None, 0.0, 0.0, False))
+    return _point(KeptRun(summary), name, *values)
 
 
 def _points(results) -> list[RunPoint]:
@@ -577,5 +611,5 @@ def fig_s3(results, path, formats=FORMATS, alpha_a: float = ALPHA_A,
 
 
 __all__ = ["plot_ratio", "fig2a", "fig2b", "fig2c", "fig3a", "fig3b", "fig3c", "fig3d", "fig4",
-           "fig5", "fig_s12", "fig_s3", "run_point", "RunPoint", "model_params", "snapshots",
+           "fig5", "fig_s12", "fig_s3", "run_point", "kept_point", "KeptRun", "RunPoint", "model_params", "snapshots",
            "pick_snapshots", "FORMATS", "ALPHA_A", "ALPHA_B", "ALPHA_2013"]

@@ -113,3 +113,27 @@ def test_map_targets_pick_the_nearest_snapshots(stored):
     U = r.interface["U"]
     for k, u in zip(idx, t):
         assert np.abs(U[k] - u) == np.abs(U - u).min()
+
+
+def test_a_summary_alone_counts_in_the_collective_figures_as_the_full_run(stored, tmp_path):
+    """Catches a kept case (summary.json without its series, as the campaign keeps them)
+    that is skipped, or whose point differs from the full run's: the summary's recorded
+    events must give the same mu_M, A_c/A_0 and spread as the analysis of the series."""
+    _, r = stored
+    kept = tmp_path / "kept" / "cases" / "a"
+    kept.mkdir(parents=True)
+    (kept / "summary.json").write_text(json.dumps(r.summary))
+    assert figures_cli.find_runs(tmp_path / "kept") == [kept]
+    full, alone = figures.run_point(r), figures.kept_point(r.summary)
+    for name in ("mu_m", "area_c", "mu_m_std", "area_c_std"):
+        assert getattr(alone, name) == pytest.approx(getattr(full, name), rel=1e-12), name
+    assert (alone.stationary, alone.family) == (full.stationary, full.family)
+    out = tmp_path / "figs"
+    assert _figures(["--from", str(tmp_path / "kept"), "--out", str(out),
+                     "--formats", "png"]) == 0
+    assert {f.name for f in out.glob("*.png")} == {f"{n}.png" for n in COLLECTIVE}
+    row, = csv.DictReader((out / "runs.csv").open())
+    assert float(row["mu_M"]) == pytest.approx(full.mu_m, rel=1e-12)
+    assert int(row["n_bulk"]) == len(events.analyse(r).bulk)
+    with pytest.raises(ValueError, match="--drop"):
+        _figures(["--from", str(tmp_path / "kept"), "--out", str(out), "--drop", "0.5"])

@@ -13,6 +13,9 @@ recursively for ``summary.json``). Written to ``--out``:
   (all); with several families, ``_f<k>`` is appended;
 * with ``--pyvista``: ``map_<run>_<field>.png`` (off-screen pyvista) and, with ``--animate``,
   ``anim_<run>.gif`` (runs with at least two snapshots);
+* a folder with ``summary.json`` but no ``timeseries.npz`` (a campaign's kept case,
+  ``benchmarks/keep_campaign.py``) counts in the collective figures and ``runs.csv`` with
+  the events its run recorded; it has no figures of its own;
 * ``runs.csv`` (the measured ``mu_M`` and ``A_c/A_0`` of every run) and ``figures.json``
   (every file written, and for runs without snapshots the ``--snapshot-u`` values that would
   give their maps: ``U_1..U_4`` of the last bulk cycle).
@@ -75,7 +78,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 def find_runs(source: Path) -> list[Path]:
     """Result folders under ``source``: itself, the completed cases of a sweep (``source`` is
-    a sweep folder or its ``sweep.csv``), or every folder below with a summary.json."""
+    a sweep folder or its ``sweep.csv``), or every folder below with a summary.json (with
+    or without its series: see :func:`build`)."""
     source = Path(source)
     table = source if source.suffix == ".csv" else source / "sweep.csv"
     if table.is_file():
@@ -91,10 +95,9 @@ def find_runs(source: Path) -> list[Path]:
         return [source]
     # os.walk follows linked folders (a folder of links to runs is a handy collection)
     runs = sorted(Path(root) for root, _, names in os.walk(source, followlinks=True)
-                  if "summary.json" in names and "timeseries.npz" in names)
+                  if "summary.json" in names)
     if not runs:
-        raise ValueError(f"--from {str(source)!r} holds no result folder (summary.json + "
-                         "timeseries.npz)")
+        raise ValueError(f"--from {str(source)!r} holds no result folder (summary.json)")
     return runs
 
 
@@ -148,6 +151,13 @@ def build(source: Path, out: Path, formats=F.FORMATS, alpha_a: float = ALPHA_A,
     rows, suggestions, points = [], {}, []
     for run in find_runs(source):
         tag = _tag(run, source)
+        if not (run / "timeseries.npz").is_file():
+            point = _kept(run, tag, drop)
+            points.append(point)
+            rows.append(_kept_row(point, tag))
+            log(f"{tag}: summary only, mu_M = {_fmt(point.mu_m)}, A_c/A_0 = "
+                f"{_fmt(point.area_c)}" + ("" if point.stationary else " (not stationary)"))
+            continue
         result = Result.load(run)
         analysis = ev.analyse(result, **settings)
         point = F.run_point(result, name=tag, **settings)
@@ -218,6 +228,32 @@ def _row(result, analysis, point, tag: str) -> dict:
             "stationary": point.stationary,
             "stationary_cycles": len(st.cycles) if st else 0,
             "mu_M_first": analysis.events[0].mu_m if analysis.events else None}
+
+
+def _kept(run: Path, tag: str, drop: float | None) -> F.RunPoint:
+    """The point of a folder without its series, from the events its run recorded."""
+    summary = json.loads((run / "summary.json").read_text())
+    recorded = summary.get("event_settings", {}).get("drop")
+    if drop is not None and drop != recorded:
+        raise ValueError(f"--drop {drop:g}: {run} holds its summary alone, whose events were "
+                         f"found with drop = {recorded!r}; leave --drop out, or keep its "
+                         "timeseries.npz")
+    return F.kept_point(summary, name=tag)
+
+
+def _kept_row(point: F.RunPoint, tag: str) -> dict:
+    """The ``runs.csv`` line of a folder without its series (same columns as :func:`_row`)."""
+    s = point.result.summary
+    events = s.get("events", [])
+    return {"run": tag, "L/H": point.L / point.H, "W/H": point.W / point.H,
+            "P_ext/E": point.p_ext / F._E(point), "dx/H": point.dx / point.H,
+            "U_end": s.get("U_end"), "n_events": len(events),
+            "n_bulk": sum(e["bulk"] for e in events),
+            "mu_M": point.mu_m, "mu_M_std": point.mu_m_std,
+            "A_c/A_0": point.area_c, "A_c/A_0_std": point.area_c_std,
+            "stationary": point.stationary,
+            "stationary_cycles": len(s.get("stationary_cycles") or []),
+            "mu_M_first": events[0]["mu_m"] if events else None}
 
 
 def _family_figures(points, out: Path, formats, alpha_a: float,
