@@ -9,8 +9,9 @@
 #
 # Running the same command again skips the finished cases and resumes the others from
 # their checkpoints. The finished cases' case.json and summary.json are kept in the
-# repository (benchmarks/results/campaign/FAMILY, by benchmarks/keep_campaign.py); on a
-# new machine, copy that folder to RUNS/FAMILY first and the sweep computes only the rest.
+# repository (benchmarks/results/campaign/FAMILY, by benchmarks/keep_campaign.py keep);
+# the cases kept there that RUNS/FAMILY lacks are copied into it first, so on a new
+# machine the sweep computes only the cases that are not kept.
 #
 # Families (dx = H/10 as h10-*, H/20 as h20-*):
 #   *-W      Figs. 2(c), 3(d): L/H = 1, W/H in {1, 2, 4, 8}
@@ -32,5 +33,13 @@ case ${family#*-} in
   rod) grid=(--W 2 4 --rod-side 0.1 0.2 --p-ext 0.006) ;;
   *) echo "unknown family $family" >&2; exit 2 ;;
 esac
+kept=$(dirname "$0")/results/campaign/$family
+if [ -d "$kept/cases" ]; then
+  mkdir -p "$runs/$family/cases"
+  for case in "$kept"/cases/*/; do
+    name=$(basename "$case")
+    [ -e "$runs/$family/cases/$name" ] || cp -r "$case" "$runs/$family/cases/$name"
+  done
+fi
 exec skfric sweep "${grid[@]}" --dx $dx --relax static --until-stationary 6 --u-end 0.4 \
   --checkpoint-every-s 300 --out "$runs/$family" "${@:3}"
