@@ -45,8 +45,8 @@ DEFAULT_U_END = 0.032
 
 def preset(name: str = DEFAULT_PRESET, *, L: float = 1.0, W: float = 2.0, H: float = 1.0,
            dx: float = 0.1, p_ext: float = 0.006, v_rod: float | None = None,
-           rod_side: float | None = None, law=None, u_end: float = DEFAULT_U_END, numerics: Numerics | None = None,
-           snapshot_u=(), stop_after_events: int | None = None,
+           rod_side: float | None = None, law=None, u_end: float = DEFAULT_U_END,
+           numerics: Numerics | None = None, snapshot_u=(), stop_after_events: int | None = None,
            until_stationary: int | None = None) -> SimulationParams:
     """Parameters of a named preset, with the block and the load chosen by the caller.
 

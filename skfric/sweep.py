@@ -68,9 +68,8 @@ from .params import ADDED_NUMERICS, count
 #: ``snapshot_du`` (snapshots every ``snapshot_du`` of ``U`` up to ``u_end``). A setting a
 #: case does not give keeps the preset's default.
 SETTINGS = ("preset", "L", "W", "H", "dx", "p_ext", "v_rod", "rod_side", "u_end",
-            "stop_after_events",
-            "until_stationary", "law", "dt", "record_du", "snapshot_du", "integrator",
-            "dt_factor", "tol", "dt_max", "relax", "relax_ramp_t", "relax_hold_t", "half")
+            "stop_after_events", "until_stationary", "law", "dt", "record_du", "snapshot_du",
+            "integrator", "dt_factor", "tol", "dt_max", "relax", "relax_ramp_t", "relax_hold_t", "half")
 
 #: Columns of ``sweep.csv`` after the case's settings.
 RESULT_COLUMNS = ("status", "mu_m_first", "mu_m_stationary", "A_c_first", "A_c_stationary",
