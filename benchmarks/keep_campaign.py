@@ -74,8 +74,9 @@ def row(name: str, summary: dict) -> list[str]:
         period = summary.get("stationary_period", 1)
         stationary = (f"{summary['mu_m_stationary']:.4f} ± {summary['mu_m_stationary_std']:.4f}"
                       + (" (period 2)" if period == 2 else ""))
-    else:
-        stationary = "not stationary"
+    else:  # the last three bulk slips, to show the drift or the scatter
+        stationary = ("not stationary (last: " + ", ".join(f"{e['mu_m']:.4f}" for e in bulk[-3:])
+                      + ")") if bulk else "not stationary"
     area = summary.get("A_c_over_A0") or [None]
     cross = summary.get("A_c_crossing_over_A0") or [None]
     hours = summary["wall_s"] / 3600
