@@ -29,8 +29,8 @@ COLUMNS = ("case", "L/H", "W/H", "P/E", "dx/H", "rod/H", "first mu_M (U)", "stat
            "stopped by", "steps", "wall [h]")
 
 
-def completed_cases(sweep: Path) -> list[Path]:
-    """The case folders of a sweep whose run completed, by name."""
+def completed_cases(sweep: Path) -> list[tuple[Path, dict]]:
+    """``(folder, summary)`` of every case of a sweep whose run completed, by name."""
     found = []
     for folder in sorted((Path(sweep) / "cases").glob("*")):
         try:
@@ -38,14 +38,14 @@ def completed_cases(sweep: Path) -> list[Path]:
         except (OSError, ValueError):
             continue
         if summary.get("status") == "completed" and (folder / "case.json").is_file():
-            found.append(folder)
+            found.append((folder, summary))
     return found
 
 
 def keep(sweep: Path, dest: Path) -> list[str]:
     """Copy the completed cases of ``sweep`` into ``dest``; return their names."""
     names = []
-    for folder in completed_cases(sweep):
+    for folder, _ in completed_cases(sweep):
         target = Path(dest) / "cases" / folder.name
         target.mkdir(parents=True, exist_ok=True)
         for name in KEPT:
@@ -92,8 +92,7 @@ def table(folders) -> str:
     """The Markdown table of the kept cases of ``folders``, family by family."""
     lines = ["| family | " + " | ".join(COLUMNS) + " |", "|---" * (len(COLUMNS) + 1) + "|"]
     for sweep in folders:
-        for folder in completed_cases(sweep):
-            summary = json.loads((folder / "summary.json").read_text())
+        for folder, summary in completed_cases(sweep):
             lines.append(f"| {Path(sweep).name} | " + " | ".join(row(folder.name, summary))
                          + " |")
     return "\n".join(lines)

@@ -168,7 +168,7 @@ def build(source: Path, out: Path, formats=F.FORMATS, alpha_a: float = ALPHA_A,
         if targets and not _covered(result, targets):
             suggestions[tag] = _suggested_snapshots(result, targets)
         points.append(point)
-        rows.append(_row(result, analysis, point, tag))
+        rows.append(_analysed_row(result, analysis, point, tag))
         log(f"{tag}: {len(analysis.events)} events ({len(analysis.bulk)} bulk), mu_M = "
             f"{_fmt(point.mu_m)}, A_c/A_0 = {_fmt(point.area_c)}"
             + ("" if point.stationary else " (not stationary)"))
@@ -215,19 +215,25 @@ def _suggested_snapshots(result, targets: dict) -> dict:
     return {k: u - half for k, u in targets.items()}
 
 
-def _row(result, analysis, point, tag: str) -> dict:
-    """One run's line of ``runs.csv``."""
-    st = analysis.stationary
-    U = result.series["U"]
+def _row(point, tag: str, U_end, n_events: int, n_bulk: int, n_cycles: int,
+         mu_first) -> dict:
+    """One run's line of ``runs.csv``: the point's numbers and the run's event counts."""
     return {"run": tag, "L/H": point.L / point.H, "W/H": point.W / point.H,
             "P_ext/E": point.p_ext / F._E(point), "dx/H": point.dx / point.H,
-            "U_end": float(U[-1]) if len(U) else 0.0,
-            "n_events": len(analysis.events), "n_bulk": len(analysis.bulk),
+            "U_end": U_end, "n_events": n_events, "n_bulk": n_bulk,
             "mu_M": point.mu_m, "mu_M_std": point.mu_m_std,
             "A_c/A_0": point.area_c, "A_c/A_0_std": point.area_c_std,
-            "stationary": point.stationary,
-            "stationary_cycles": len(st.cycles) if st else 0,
-            "mu_M_first": analysis.events[0].mu_m if analysis.events else None}
+            "stationary": point.stationary, "stationary_cycles": n_cycles,
+            "mu_M_first": mu_first}
+
+
+def _analysed_row(result, analysis, point, tag: str) -> dict:
+    """The ``runs.csv`` line of a run analysed from its series."""
+    st = analysis.stationary
+    U = result.series["U"]
+    return _row(point, tag, float(U[-1]) if len(U) else 0.0, len(analysis.events),
+                len(analysis.bulk), len(st.cycles) if st else 0,
+                analysis.events[0].mu_m if analysis.events else None)
 
 
 def _kept(run: Path, tag: str, drop: float | None) -> F.RunPoint:
@@ -242,18 +248,11 @@ def _kept(run: Path, tag: str, drop: float | None) -> F.RunPoint:
 
 
 def _kept_row(point: F.RunPoint, tag: str) -> dict:
-    """The ``runs.csv`` line of a folder without its series (same columns as :func:`_row`)."""
+    """The ``runs.csv`` line of a folder without its series, from its recorded events."""
     s = point.result.summary
     events = s.get("events", [])
-    return {"run": tag, "L/H": point.L / point.H, "W/H": point.W / point.H,
-            "P_ext/E": point.p_ext / F._E(point), "dx/H": point.dx / point.H,
-            "U_end": s.get("U_end"), "n_events": len(events),
-            "n_bulk": sum(e["bulk"] for e in events),
-            "mu_M": point.mu_m, "mu_M_std": point.mu_m_std,
-            "A_c/A_0": point.area_c, "A_c/A_0_std": point.area_c_std,
-            "stationary": point.stationary,
-            "stationary_cycles": len(s.get("stationary_cycles") or []),
-            "mu_M_first": events[0]["mu_m"] if events else None}
+    return _row(point, tag, s.get("U_end"), len(events), sum(e["bulk"] for e in events),
+                len(s.get("stationary_cycles") or []), events[0]["mu_m"] if events else None)
 
 
 def _family_figures(points, out: Path, formats, alpha_a: float,
