@@ -7,6 +7,10 @@
 # case: preset iwashita2023-corrected (the default), the frictionless static relaxation,
 # then the push until the bulk cycles are stationary or 6 bulk events are over.
 #
+# The cases run a pressure at a time (--order p_ext): every shape at P_ext/E = 0.002 first,
+# where the cycles are shortest, so an interrupted family has the whole shape dependence
+# at its lowest pressures.
+#
 # Running the same command again skips the finished cases and resumes the others from
 # their checkpoints. The finished cases' case.json and summary.json are kept in the
 # repository (benchmarks/results/campaign/FAMILY, by benchmarks/keep_campaign.py keep);
@@ -41,5 +45,5 @@ if [ -d "$kept/cases" ]; then
     [ -e "$runs/$family/cases/$name" ] || cp -r "$case" "$runs/$family/cases/$name"
   done
 fi
-exec skfric sweep "${grid[@]}" --dx $dx --relax static --until-stationary 6 --u-end 0.4 \
+exec skfric sweep "${grid[@]}" --order p_ext --dx $dx --relax static --until-stationary 6 --u-end 0.4 \
   --checkpoint-every-s 300 --out "$runs/$family" "${@:3}"

@@ -675,9 +675,11 @@ def _drive(client, todo, cases, params, root, threads, every_s, every_steps, pro
            on_started):
     from distributed import as_completed
 
+    # the cases start in the order given (dask runs the higher priority first)
     futures = {client.submit(run_case, case, str(root), threads, every_s, every_steps,
-                             key=f"skfric-case-{case.name}", pure=False): case
-               for case in todo}
+                             key=f"skfric-case-{case.name}", pure=False,
+                             priority=len(todo) - i): case
+               for i, case in enumerate(todo)}
     if on_started is not None:
         on_started(client)
     bar = _SweepBar(root, cases, params, todo, progress)

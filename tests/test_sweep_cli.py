@@ -73,6 +73,32 @@ def test_list_flags_take_spaces_and_commas_and_laws_take_spaces():
     assert [c.settings["law"] for c in laws] == ["coulomb", "velocity-weakening:mu_s=0.4,v_c=1e-3"]
 
 
+def test_order_runs_every_shape_at_the_lowest_pressure_first(tmp_path):
+    """Catches --order renaming the cases (a campaign run by pressure would no longer find
+    its folders) or being ignored: the names stay those of the grid, and one worker runs
+    the cases in the order asked (their summaries are written one after the other)."""
+    grid_order = sweep_cli.cases_from_args(_parse("--W", "0.5", "0.6", "--p-ext", "0.004",
+                                                  "0.002"))
+    by_p = sweep_cli.cases_from_args(_parse("--W", "0.5", "0.6", "--p-ext", "0.004",
+                                            "0.002", "--order", "p_ext"))
+    assert sorted(c.name for c in by_p) == sorted(c.name for c in grid_order)
+    assert [c.name for c in by_p] == ["W0.5_P0.002", "W0.6_P0.002", "W0.5_P0.004",
+                                      "W0.6_P0.004"]
+    out = tmp_path / "sweep"
+    assert _sweep(out, *TINY, "--W", "0.5", "0.6", "--p-ext", "0.004", "0.002",
+                  "--order", "p-ext") == 0
+    written = sorted((out / "cases").iterdir(),
+                     key=lambda f: (f / "summary.json").stat().st_mtime_ns)
+    assert [f.name for f in written] == [c.name for c in by_p]
+
+
+def test_order_by_a_setting_the_sweep_does_not_set_exits_2(tmp_path, capsys):
+    assert _sweep(tmp_path / "sweep", *TINY, "--order", "rod_side") == 2
+    err = capsys.readouterr().err
+    assert "--order rod_side" in err and "not a setting of this sweep" in err
+    assert not (tmp_path / "sweep").exists()
+
+
 def test_a_setting_not_given_keeps_the_presets_default():
     """Catches defaults copied into the sweep's flags (they drifted from the preset's, e.g.
     u_end): a setting not on the command line is not passed at all."""

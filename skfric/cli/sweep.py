@@ -53,6 +53,10 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     run.add_argument("--recompute", action="store_true",
                      help="delete the case folders that hold runs of other settings than "
                           "the ones asked and run those cases again")
+    run.add_argument("--order", nargs="+", default=(), metavar="SETTING",
+                     help="run the cases sorted by these swept settings, e.g. --order p_ext: "
+                          "every shape at the lowest pressure first (default: the order of "
+                          "the grid); the case folders keep their names")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     return p
 
@@ -76,10 +80,18 @@ def cases_from_args(args):
     Raises
     ------
     ValueError
-        For the first case whose parameters are invalid, naming its flags and values.
+        For an ``--order`` setting that the sweep does not set, or the first case whose
+        parameters are invalid, naming its flags and values.
     """
     from ..sweep import grid
-    cases = grid(_swept(args))
+    swept = _swept(args)
+    order = [k.replace("-", "_") for k in args.order]
+    unknown = [k for k in order if k not in swept]
+    if unknown:
+        raise ValueError(f"--order {' '.join(unknown)}: not a setting of this sweep (it "
+                         f"sets {', '.join(swept) or 'none'})")
+    # sorted() is stable: within equal values of the --order settings, the grid's order
+    cases = sorted(grid(swept), key=lambda c: tuple(c.settings[k] for k in order))
     for case in cases:
         try:
             case.params()
