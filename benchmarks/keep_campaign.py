@@ -2,6 +2,7 @@
 
     python benchmarks/keep_campaign.py keep RUNS/FAMILY benchmarks/results/campaign/FAMILY
     python benchmarks/keep_campaign.py table benchmarks/results/campaign/h10-W ...
+    python benchmarks/keep_campaign.py compare benchmarks/results/campaign/h10-W ...
 
 ``keep`` copies ``case.json`` and ``summary.json`` of every completed case of a sweep folder
 (and its ``sweep.csv``) into the repository: a few kB per case, no checkpoints or series.
@@ -9,9 +10,14 @@ The kept folder is itself a sweep folder whose cases count as finished, so on a 
 a copy of it lets ``benchmarks/campaign.sh`` compute only the cases that are missing.
 
 ``table`` prints one Markdown row per kept case: the first and the stationary bulk mu_M,
-A_c/A_0 by both definitions (the fraction of the bottom nodes that stick at the peak, and
-the crossing of the precursor's front; see :mod:`skfric.events`), the events, why the run
-stopped and what it cost.
+A_c/A_0 by both definitions (the largest quasi-static precursor area of the cycle, and the
+precursor area where the slip speed crosses v_quasi, just before bulk sliding; see
+:mod:`skfric.events`), the events, why the run stopped and what it cost.
+
+``compare`` prints, per kept case, its mu_M (stationary, else the last bulk slip's) against
+the paper's eq. (6) at the case's own A_c/A_0 (at the crossing) and against the large-L and
+large-W models (alpha_A = alpha_B = 0.2, the case's own parameters), then the largest
+deviations.
 """
 
 from __future__ import annotations
@@ -98,6 +104,68 @@ def table(folders) -> str:
     return "\n".join(lines)
 
 
+def _measured(summary: dict) -> tuple[float, float, str] | None:
+    """``(mu_M, A_c/A_0 at the crossing, "stationary" or "last")`` of a case, None without
+    a bulk slip."""
+    if summary.get("stationary"):
+        return (summary["mu_m_stationary"], summary["A_c_crossing_stationary"],
+                "stationary")
+    bulk = [i for i, e in enumerate(summary.get("events", [])) if e["bulk"]]
+    if not bulk:
+        return None
+    return (summary["events"][bulk[-1]]["mu_m"], summary["A_c_crossing_over_A0"][-1], "last")
+
+
+def comparison(summary: dict) -> dict | None:
+    """mu_M of a case against eq. (6) at its own A_c/A_0 and against the two 1D models
+    (None without a bulk slip or for a law other than the paper's)."""
+    from types import SimpleNamespace
+
+    from skfric.analysis import large_l, large_w
+    from skfric.figures import ALPHA_A, ALPHA_B, model_params
+    measured = _measured(summary)
+    mp = model_params(SimpleNamespace(summary=summary))
+    if measured is None or mp is None:
+        return None
+    mu, area, which = measured
+    g, p_ext = summary["params"]["geometry"], summary["params"]["loading"]["p_ext"]
+    return {"mu_m": mu, "which": which, "area": area,
+            "eq6": mp.mu_k + mp.dmu * area,
+            "large_l": float(large_l.mu_m(p_ext, g["L"], ALPHA_A, mp)),
+            "large_w": float(large_w.mu_m(p_ext, g["W"], ALPHA_B, mp))}
+
+
+def compare(folders) -> str:
+    """The Markdown table of :func:`comparison` for the kept cases of ``folders``, and the
+    largest deviations."""
+    lines = ["| family | case | L/H | W/H | P/E | mu_M | A_c,cross/A_0 | eq. (6) | "
+             "mu_M - eq. (6) | large-L | large-W |", "|---" * 11 + "|"]
+    dev6 = []
+    for sweep in folders:
+        for folder, summary in completed_cases(sweep):
+            c = comparison(summary)
+            if c is None:
+                continue
+            g = summary["params"]["geometry"]
+            name = f"{Path(sweep).name}/{folder.name}"
+            dev6.append((c["mu_m"] - c["eq6"], name))
+
+            def theory(value):
+                return f"{value:.4f} ({100 * (c['mu_m'] / value - 1):+.1f} %)"
+            lines.append(
+                f"| {Path(sweep).name} | {folder.name} | {g['L'] / g['H']:g} | "
+                f"{g['W'] / g['H']:g} | {summary['params']['loading']['p_ext']:g} | "
+                f"{c['mu_m']:.4f}{'' if c['which'] == 'stationary' else ' (last)'} | "
+                f"{c['area']:.3f} | {c['eq6']:.4f} | {c['mu_m'] - c['eq6']:+.4f} | "
+                f"{theory(c['large_l'])} | {theory(c['large_w'])} |")
+    if dev6:
+        worst = max(dev6, key=lambda d: abs(d[0]))
+        lo, hi = min(d for d, _ in dev6), max(d for d, _ in dev6)
+        lines += ["", f"mu_M - eq. (6): from {lo:+.4f} to {hi:+.4f}; largest "
+                      f"{worst[0]:+.4f} ({worst[1]})"]
+    return "\n".join(lines)
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -106,12 +174,16 @@ def main(argv=None) -> int:
     k.add_argument("dest", type=Path)
     t = sub.add_parser("table", help="print the Markdown table of kept sweep folders")
     t.add_argument("folders", type=Path, nargs="+")
+    c = sub.add_parser("compare", help="print the kept cases against eq. (6) and the models")
+    c.add_argument("folders", type=Path, nargs="+")
     args = parser.parse_args(argv)
     if args.command == "keep":
         names = keep(args.sweep, args.dest)
         print(f"kept {len(names)} case(s) in {args.dest}: {', '.join(names) or 'none'}")
-    else:
+    elif args.command == "table":
         print(table(args.folders))
+    else:
+        print(compare(args.folders))
     return 0
 
 

@@ -162,3 +162,28 @@ def test_keep_campaign_keeps_only_completed_cases_and_a_rerun_skips_them(tmp_pat
     assert cells[7] == "0.2923 (0.0340)"  # the first bulk event, at its U
     assert cells[8] == "0.2960 ± 0.0022 (period 2)"
     assert cells[9] == "0.590, 0.588" and cells[11] == "5 / 5" and cells[12] == "bulk_cap"
+
+
+def test_keep_campaign_compares_each_case_with_eq6_at_its_own_critical_area():
+    """Catches the comparison using the wrong A_c (eq. 6 takes the area just before bulk
+    sliding, at the crossing of v_quasi), the wrong value of a case that is not stationary
+    (its last bulk slip) or theory lines from other parameters than the case's (the large-W
+    model at the default case is 0.3102 with the corrected values, 0.3000 with the printed
+    ones: `skfric theory`)."""
+    keep = _benchmark("keep_campaign")
+    kept = ROOT / "benchmarks/results/campaign/h10-rod/cases"
+    stationary = json.loads((kept / "W2_rod_side0.1/summary.json").read_text())
+    c = keep.comparison(stationary)
+    law = stationary["params"]["law"]
+    assert c["which"] == "stationary" and c["mu_m"] == stationary["mu_m_stationary"]
+    assert c["area"] == stationary["A_c_crossing_stationary"]
+    assert c["eq6"] == pytest.approx(law["mu_k"] + (law["mu_s"] - law["mu_k"]) * c["area"],
+                                     rel=1e-12)
+    assert c["large_w"] == pytest.approx(0.3102, abs=5e-5)
+    assert c["large_l"] == pytest.approx(law["mu_s"])  # L/H = 1: the whole interface slips
+    drifting = json.loads((kept / "W4_rod_side0.2/summary.json").read_text())
+    c = keep.comparison(drifting)
+    assert c["which"] == "last" and c["mu_m"] == pytest.approx(0.2170, abs=5e-5)
+    assert c["area"] == drifting["A_c_crossing_over_A0"][-1]
+    table = keep.compare([ROOT / "benchmarks/results/campaign/h10-rod"])
+    assert "| W4_rod_side0.2 | 1 | 4 | 0.006 | 0.2170 (last) |" in table
