@@ -259,6 +259,9 @@ class Simulation:
         drops = DropTracker(drop)
         for row in rec.rows:
             drops.push(row[COLUMN["ratio"]])
+        if not fresh:  # the run that wrote the checkpoint tested the events it had finished,
+            # so a run that stopped at stationary cycles goes on to its next event
+            self._events_checked = drops.finished
         # a checkpoint is written after the snapshots due at its record were taken
         pending = sorted(u for u in p.snapshot_u if fresh or u > loop.rod_displacement)
         bar = Progress("U", total=p.u_end, enabled=progress)
@@ -305,7 +308,8 @@ class Simulation:
         ``"events"`` once ``stop_after_events`` events are over; with ``until_stationary``,
         ``"stationary"`` once the finished events' bulk cycles are stationary
         (:func:`skfric.events.stationary`), else ``"bulk_cap"`` once that many bulk events
-        are over. The event analysis runs once per finished event."""
+        are over. The event analysis runs once per finished event; a resumed run tests
+        only the events that finish after its checkpoint."""
         p = self.params
         if p.stop_after_events is not None and drops.finished >= p.stop_after_events:
             return "events"

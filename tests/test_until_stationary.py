@@ -18,8 +18,15 @@ PARAMS = small_params(u_end=0.05, p_ext=0.003)
 
 
 @pytest.fixture(scope="module")
-def stationary_run():
-    return Simulation(PARAMS.replace(until_stationary=10)).run(threads=1)
+def stationary_folder(tmp_path_factory):
+    """Where the stationary run wrote its last checkpoint (its final state)."""
+    return tmp_path_factory.mktemp("stationary")
+
+
+@pytest.fixture(scope="module")
+def stationary_run(stationary_folder):
+    return Simulation(PARAMS.replace(until_stationary=10)).run(
+        threads=1, checkpointer=Checkpointer(stationary_folder, every_steps=10 ** 9))
 
 
 def test_the_run_stops_once_the_bulk_cycles_are_stationary(stationary_run):
@@ -47,6 +54,25 @@ def test_a_cap_stops_a_run_that_is_not_stationary_yet_and_a_resume_goes_on(
         np.testing.assert_array_equal(resumed.series[name], data, err_msg=name)
     with pytest.raises(ValueError, match="until_stationary = 3 .* >= 4"):
         PARAMS.replace(until_stationary=3)
+
+
+def test_a_run_stopped_at_stationary_cycles_resumes_for_one_more_event(
+        stationary_folder, stationary_run):
+    """Catches a resume that stops at once because the events of the checkpoint are
+    stationary: a stationary cycle could then not be recorded again with snapshots. The
+    resumed run goes on to its next event, with the record of the first run unchanged."""
+    s = stationary_run.summary
+    u_next = s["U_end"] + 0.5 * (s["U_at_mu_m"][-1] - s["U_at_mu_m"][-2])
+    more = Simulation.resume(stationary_folder, PARAMS.replace(
+        until_stationary=10, snapshot_u=(u_next,))).run(threads=1)
+    m = more.summary
+    assert m["stopped_by"] == "stationary" and m["n_events"] == s["n_events"] + 1
+    assert m["stationary_cycles"] == [4, 5, 6]
+    n = stationary_run.series["U"].size
+    for name, data in stationary_run.series.items():
+        np.testing.assert_array_equal(more.series[name][:n], data, err_msg=name)
+    (u_snap,) = more.interface["U"]  # at the first record past u_next
+    assert u_next <= u_snap < u_next + np.diff(more.series["U"][-2:])[0] * 1.01
 
 
 def _summary(stopped_by, end_u, u_end=0.05, events=None, cap=None):

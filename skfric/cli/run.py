@@ -52,7 +52,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                        help="continue the run of result folder DIR from its newest good "
                             "checkpoint, into DIR. --u-end, --stop-after-events, "
                             "--snapshot-u and --snapshot-du may extend it; any other "
-                            "parameter flag must repeat the checkpoint's value")
+                            "parameter flag must repeat the checkpoint's value. A run that "
+                            "stopped at stationary cycles goes on to its next event")
     files.add_argument("--quiet", action="store_true", help="no progress display")
     return p
 
