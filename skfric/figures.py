@@ -474,7 +474,10 @@ def _map(ax, result, field, k, cmap, vmin, vmax, H):
     snap = result.interface
     xs, ys, ix, iy = _grid(snap["x"], snap["y"])
     Z = np.full((ys.size, xs.size), np.nan)
-    Z[iy, ix] = np.asarray(snap[field][k], dtype=float)
+    values = np.asarray(snap[field][k], dtype=float)
+    if field == "slip":  # a lifted node neither slips nor sticks: white, as in sigma/p
+        values = np.where(np.asarray(snap["p"][k]) > 0, values, np.nan)
+    Z[iy, ix] = values
     # p = 0 (lifted) and undefined sigma/p stay white, as in the paper
     cm = plt.get_cmap(cmap).with_extremes(bad="white")
     im = ax.pcolormesh(xs / H, ys / H, np.ma.masked_invalid(Z), shading="nearest", cmap=cm,
@@ -484,6 +487,16 @@ def _map(ax, result, field, k, cmap, vmin, vmax, H):
     ax.set_ylim(0, g["L"] / H)
     ax.set_aspect("equal")
     return im
+
+
+def _slip_legend(fig, cmap="viridis"):
+    """The key of a slip-region map: slipping, stuck, lifted (no contact)."""
+    from matplotlib.patches import Patch
+    cm = plt.get_cmap(cmap)
+    handles = [Patch(facecolor=cm(1.0), label=r"slipping ($v > v_\mathrm{e}$)"),
+               Patch(facecolor=cm(0.0), label="stuck"),
+               Patch(facecolor="white", edgecolor="gray", label="lifted ($p = 0$)")]
+    fig.legend(handles=handles, loc="outside right upper", fontsize=7, frameon=False)
 
 
 def _map_targets(result, analysis, targets):
@@ -511,11 +524,13 @@ def _maps_row(result, path, formats, field, label, cmap, vmin, vmax, targets, an
             ax.set_ylabel(r"$y/H$")
     if colorbar:
         fig.colorbar(im, ax=axes[0].tolist(), shrink=0.8, label=label)
+    else:
+        _slip_legend(fig, cmap)
     return _save(fig, path, formats)
 
 
 def fig3a(result: Result, path, formats=FORMATS, targets=None, analysis=None):
-    """Fig. 3(a): slip region (yellow) at ``U_1 .. U_4``.
+    """Fig. 3(a): slip region (yellow; white where ``p = 0``) at ``U_1 .. U_4``, with its key.
 
     Parameters
     ----------
@@ -573,6 +588,7 @@ def fig_s12(result: Result, path, formats=FORMATS, U: float | None = None, analy
         ax.set_ylabel(r"$y/H$")
         if label:
             fig.colorbar(im, ax=ax, shrink=0.9, fraction=0.08, label=label)
+    _slip_legend(fig)
     fig.suptitle(rf"$L/H={L / H:g}$, $W/H={W / H:g}$, $P_\mathrm{{ext}}/E={p['loading']['p_ext'] / E:g}$,"
                  rf" $U/L = {snap['U'][k] / L:.3g}$", fontsize=9)
     return _save(fig, path, formats)

@@ -137,3 +137,23 @@ def test_a_summary_alone_counts_in_the_collective_figures_as_the_full_run(stored
     assert int(row["n_bulk"]) == len(events.analyse(r).bulk)
     with pytest.raises(ValueError, match="--drop"):
         _figures(["--from", str(tmp_path / "kept"), "--out", str(out), "--drop", "0.5"])
+
+
+def test_a_lifted_node_is_white_in_the_slip_map_and_the_map_has_its_key():
+    """Catches a slip map that paints lifted nodes (p = 0) as stuck: they are in no contact,
+    and the sigma/p map beside it leaves them white. The key names the three states."""
+    import matplotlib.pyplot as plt
+    summary = {"params": {"geometry": {"L": 1.0, "W": 1.0, "H": 1.0}}}
+    interface = {"x": np.array([0.0, 1.0, 0.0, 1.0]), "y": np.array([0.0, 0.0, 1.0, 1.0]),
+                 "p": np.array([[0.0, 0.01, 0.01, 0.01]]),
+                 "slip": np.array([[True, True, False, False]])}
+    fig, ax = plt.subplots()
+    im = figures._map(ax, Result(summary=summary, series={}, interface=interface), "slip", 0,
+                      "viridis", 0, 1, 1.0)
+    shown = im.get_array()
+    assert shown.mask.ravel().tolist() == [True, False, False, False]
+    assert shown.ravel()[1:].tolist() == [1.0, 0.0, 0.0]
+    figures._slip_legend(fig)
+    assert [t.get_text() for t in fig.legends[0].get_texts()] == [
+        r"slipping ($v > v_\mathrm{e}$)", "stuck", "lifted ($p = 0$)"]
+    plt.close(fig)
