@@ -46,4 +46,4 @@ if [ -d "$kept/cases" ]; then
   done
 fi
 exec skfric sweep "${grid[@]}" --order p_ext --dx $dx --relax static --until-stationary 6 --u-end 0.4 \
-  --checkpoint-every-s 300 --out "$runs/$family" "${@:3}"
+  --checkpoint-every-s 120 --out "$runs/$family" "${@:3}"

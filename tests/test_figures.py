@@ -139,6 +139,23 @@ def test_a_summary_alone_counts_in_the_collective_figures_as_the_full_run(stored
         _figures(["--from", str(tmp_path / "kept"), "--out", str(out), "--drop", "0.5"])
 
 
+def test_several_sources_give_their_runs_together_each_once(stored, tmp_path):
+    """Catches --from taking only its last folder (two campaign families in one Fig. 2(c)),
+    a run counted twice where the sources overlap, or tags that collide between sources
+    (both families here have a case named "a")."""
+    _, r = stored
+    for family in ("W", "L"):
+        kept = tmp_path / family / "cases" / "a"
+        kept.mkdir(parents=True)
+        (kept / "summary.json").write_text(json.dumps(r.summary))
+    out = tmp_path / "figs"
+    assert _figures(["--from", str(tmp_path / "W"), str(tmp_path / "L"),
+                     str(tmp_path / "L" / "cases" / "a"), "--out", str(out),
+                     "--formats", "png"]) == 0
+    tags = [row["run"] for row in csv.DictReader((out / "runs.csv").open())]
+    assert tags == ["W__cases__a", "L__cases__a"]
+
+
 def test_a_lifted_node_is_white_in_the_slip_map_and_the_map_has_its_key():
     """Catches a slip map that paints lifted nodes (p = 0) as stuck: they are in no contact,
     and the sigma/p map beside it leaves them white. The key names the three states."""

@@ -51,9 +51,11 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                     "Supplementary Figs. S1-S3), with the theory lines; see docs "
                     "'Reproducing the paper'.")
     io = p.add_argument_group("input and output")
-    io.add_argument("--from", dest="source", type=Path, required=True,
+    io.add_argument("--from", dest="source", type=Path, nargs="+", required=True,
+                    metavar="SOURCE",
                     help="a result folder, a sweep folder, or a folder of result folders "
-                         "(searched recursively)")
+                         "(searched recursively); several: their runs together, each tagged "
+                         "with its source's name")
     io.add_argument("--out", type=Path, required=True, help="folder for the figures")
     io.add_argument("--formats", action=ListArg, kind=str, default=list(F.FORMATS),
                     help="file formats among png, pdf, svg, a list: spaces or commas "
@@ -109,6 +111,19 @@ def _tag(run: Path, source: Path) -> str:
     return "__".join(parts) or run.name
 
 
+def _tagged_runs(sources: list[Path]) -> list[tuple[Path, str]]:
+    """``(run folder, tag)`` of every run under the sources, each run once."""
+    runs, seen = [], set()
+    for source in sources:
+        for run in find_runs(source):
+            if run.resolve() in seen:
+                continue
+            seen.add(run.resolve())
+            tag = _tag(run, source)
+            runs.append((run, f"{source.name}__{tag}" if len(sources) > 1 else tag))
+    return runs
+
+
 def _suffix_s12(point: F.RunPoint) -> str:
     if point.L > point.W * (1 + 1e-9):
         return "figS1"
@@ -124,7 +139,10 @@ def build(source: Path, out: Path, formats=F.FORMATS, alpha_a: float = ALPHA_A,
 
     Parameters
     ----------
-    source, out : path
+    source : path or sequence of paths
+        Where the runs are (:func:`find_runs`); with several, each run's tag starts with
+        its source's folder name.
+    out : path
     formats : sequence of str
     alpha_a, alpha_b : float
         Thickness parameters of the theory lines.
@@ -143,14 +161,15 @@ def build(source: Path, out: Path, formats=F.FORMATS, alpha_a: float = ALPHA_A,
         ``files`` (list of str), ``runs`` (per run: tag, sizes, ``mu_M``, ``A_c/A_0``, ...),
         ``snapshot_suggestions`` (tag -> ``U_1..U_4``).
     """
-    source, out, formats = Path(source), Path(out), tuple(formats)
+    sources = [Path(source)] if isinstance(source, (str, Path)) else [Path(s) for s in source]
+    runs = _tagged_runs(sources)
+    out, formats = Path(out), tuple(formats)
     out.mkdir(parents=True, exist_ok=True)
     settings = {} if drop is None else {"drop": drop}
     render = dict(animate=animate, animate_every=animate_every) if pyvista else None
     files: list[Path] = []
     rows, suggestions, points = [], {}, []
-    for run in find_runs(source):
-        tag = _tag(run, source)
+    for run, tag in runs:
         if not (run / "timeseries.npz").is_file():
             point = _kept(run, tag, drop)
             points.append(point)
