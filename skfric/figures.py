@@ -204,6 +204,16 @@ def _series_by(points, fixed: str, fixed_value: float, vary: str):
     return {k: sorted(v, key=lambda q: q.p_ext) for k, v in sorted(groups.items())}
 
 
+def _log_pressure_axis(ax) -> None:
+    """A log P_ext/E axis labelled in plain numbers (0.002, 0.005, 0.01), without the minor
+    labels that crowd a decade."""
+    from matplotlib.ticker import LogLocator, NullFormatter, StrMethodFormatter
+    ax.set_xscale("log")
+    ax.xaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
+    ax.xaxis.set_major_formatter(StrMethodFormatter("{x:g}"))
+    ax.xaxis.set_minor_formatter(NullFormatter())
+
+
 def _p_grid(points) -> np.ndarray:
     ps = np.array([p.p_ext for p in points])
     return np.geomspace(ps.min() / 1.5, ps.max() * 1.5, 200)
@@ -336,7 +346,7 @@ def _mu_vs_p(points, fixed, vary, theory, alpha, path, formats, quantity, ylabel
             ax.plot(grid / E, fn(grid, size * mp.H, alpha, mp), "-", lw=0.7, color=color)
     if quantity == "mu_m":
         _guides(ax, _law(next(iter(groups.values()))[0].result))
-    ax.set_xscale("log")
+    _log_pressure_axis(ax)
     ax.set_xlabel(r"$P_\mathrm{ext}/E$")
     ax.set_ylabel(ylabel)
     ax.set_title(title, fontsize=9)
@@ -595,6 +605,24 @@ def fig_s12(result: Result, path, formats=FORMATS, U: float | None = None, analy
 
 
 # ---------------------------------------------------------------------------- Fig. S3
+def fit_alpha_2013(results):
+    """The 2013 model's ``alpha`` fitted to ``mu_M`` of the ``W/H = 1`` runs (every ``L/H``)
+    by least squares (:func:`skfric.analysis.fit.fit_alpha`); None with fewer than two such
+    runs or another law than the paper's.
+
+    Returns
+    -------
+    skfric.analysis.fit.FitResult or None
+    """
+    from .analysis.fit import fit_alpha
+    pts = [p for g in _series_by(_points(results), "W", 1.0, "L").values() for p in g]
+    mp = model_params(pts[0].result) if len(pts) >= 2 else None
+    if mp is None:
+        return None
+    return fit_alpha("otsuki2013", [p.p_ext for p in pts], [p.mu_m for p in pts],
+                     [p.L for p in pts], mp, alpha0=ALPHA_2013)
+
+
 def fig_s3(results, path, formats=FORMATS, alpha_a: float = ALPHA_A,
            alpha_2013: float = ALPHA_2013):
     """Supplementary Fig. S3: ``mu_M`` against ``P_ext/E`` for each ``L/H`` (``W/H = 1``);
@@ -617,10 +645,10 @@ def fig_s3(results, path, formats=FORMATS, alpha_a: float = ALPHA_A,
             ax.plot(grid / mp.E, large_l.mu_m(grid, size * mp.H, alpha_a, mp), "-.", lw=0.7,
                     color=color)
     _guides(ax, _law(points[0].result))
-    ax.set_xscale("log")
+    _log_pressure_axis(ax)
     ax.set_xlabel(r"$P_\mathrm{ext}/E$")
     ax.set_ylabel(r"$\mu_\mathrm{M}$")
-    ax.set_title(rf"solid: 2013 model, $\alpha = {alpha_2013:g}$; dash-dot: large-$L$ model, "
+    ax.set_title(rf"solid: 2013 model, $\alpha = {alpha_2013:.3g}$; dash-dot: large-$L$ model, "
                  rf"$\alpha_\mathrm{{A}} = {alpha_a:g}$", fontsize=8)
     ax.legend(fontsize=7)
     return _save(fig, path, formats)
@@ -628,5 +656,5 @@ def fig_s3(results, path, formats=FORMATS, alpha_a: float = ALPHA_A,
 
 __all__ = ["plot_ratio", "fig2a", "fig2b", "fig2c", "fig3a", "fig3b", "fig3c", "fig3d", "fig4",
            "fig5", "fig_s12", "fig_s3", "run_point", "kept_point", "KeptRun", "RunPoint",
-           "model_params", "snapshots", "pick_snapshots", "FORMATS", "ALPHA_A", "ALPHA_B",
-           "ALPHA_2013"]
+           "model_params", "snapshots", "pick_snapshots", "fit_alpha_2013", "FORMATS",
+           "ALPHA_A", "ALPHA_B", "ALPHA_2013"]

@@ -174,3 +174,22 @@ def test_a_lifted_node_is_white_in_the_slip_map_and_the_map_has_its_key():
     assert [t.get_text() for t in fig.legends[0].get_texts()] == [
         r"slipping ($v > v_\mathrm{e}$)", "stuck", "lifted ($p = 0$)"]
     plt.close(fig)
+
+
+def test_the_2013_alpha_fitted_to_the_w1_runs_is_the_one_that_made_them(stored):
+    """Catches a fit over the wrong runs (W/H != 1 included), the wrong model or the wrong
+    size (W for L): runs whose mu_M is the 2013 model's at alpha = 0.03 give back 0.03, and
+    a W/H = 2 run far off the model does not move it."""
+    import dataclasses
+    from skfric.analysis import otsuki2013
+    _, r = stored
+    base = figures.run_point(r)
+    mp = figures.model_params(r)
+    made = [dataclasses.replace(base, L=L * base.H, W=base.H, p_ext=p,
+                                mu_m=float(otsuki2013.mu_m(p, L * base.H, 0.03, mp)))
+            for L, p in ((1, 0.004), (2, 0.004), (4, 0.002), (4, 0.012))]
+    stray = dataclasses.replace(base, W=2 * base.H, p_ext=0.004, mu_m=0.1)
+    fit = figures.fit_alpha_2013([*made, stray])
+    assert fit.alpha == pytest.approx(0.03, rel=1e-5)
+    assert fit.residuals.size == 4
+    assert figures.fit_alpha_2013(made[:1]) is None

@@ -65,6 +65,11 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                         help=f"alpha_A of the large-L theory lines (default {ALPHA_A:g})")
     theory.add_argument("--alpha-b", type=float, default=ALPHA_B,
                         help=f"alpha_B of the large-W theory lines (default {ALPHA_B:g})")
+    theory.add_argument("--alpha-2013", type=_alpha_or_fit, default=F.ALPHA_2013,
+                        metavar="ALPHA|fit",
+                        help=f"alpha of the 2013 model in Fig. S3 (default {F.ALPHA_2013:g}, "
+                             "the paper's), or 'fit': least squares to mu_M of the W/H = 1 "
+                             "runs, reported in figures.json")
     theory.add_argument("--drop", type=float, default=None,
                         help="smallest F_T/F_N fall that makes an event (default: the run's)")
     render = p.add_argument_group("pyvista renderings")
@@ -132,9 +137,19 @@ def _suffix_s12(point: F.RunPoint) -> str:
     return "figS12"
 
 
+def _alpha_or_fit(text: str):
+    if text == "fit":
+        return text
+    value = float(text)
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"{text} is outside the allowed range: > 0, or 'fit'")
+    return value
+
+
 def build(source: Path, out: Path, formats=F.FORMATS, alpha_a: float = ALPHA_A,
           alpha_b: float = ALPHA_B, drop: float | None = None, pyvista: bool = False,
-          animate: bool = False, animate_every: int | None = None, log=print) -> dict:
+          animate: bool = False, animate_every: int | None = None, log=print,
+          alpha_2013: float | str = F.ALPHA_2013) -> dict:
     """Make every figure the runs under ``source`` allow; return the manifest.
 
     Parameters
@@ -146,6 +161,9 @@ def build(source: Path, out: Path, formats=F.FORMATS, alpha_a: float = ALPHA_A,
     formats : sequence of str
     alpha_a, alpha_b : float
         Thickness parameters of the theory lines.
+    alpha_2013 : float or "fit"
+        ``alpha`` of the 2013 model in Fig. S3; "fit": fitted to the ``W/H = 1`` runs
+        (:func:`skfric.figures.fit_alpha_2013`).
     drop : float or None
         Event threshold (None: each run's own).
     pyvista, animate : bool
@@ -159,7 +177,8 @@ def build(source: Path, out: Path, formats=F.FORMATS, alpha_a: float = ALPHA_A,
     -------
     dict
         ``files`` (list of str), ``runs`` (per run: tag, sizes, ``mu_M``, ``A_c/A_0``, ...),
-        ``snapshot_suggestions`` (tag -> ``U_1..U_4``).
+        ``snapshot_suggestions`` (tag -> ``U_1..U_4``), ``alpha_2013`` (the value of
+        Fig. S3, with ``fitted``, the rms residual and the number of runs when fitted).
     """
     sources = [Path(source)] if isinstance(source, (str, Path)) else [Path(s) for s in source]
     runs = _tagged_runs(sources)
@@ -191,10 +210,11 @@ def build(source: Path, out: Path, formats=F.FORMATS, alpha_a: float = ALPHA_A,
         log(f"{tag}: {len(analysis.events)} events ({len(analysis.bulk)} bulk), mu_M = "
             f"{_fmt(point.mu_m)}, A_c/A_0 = {_fmt(point.area_c)}"
             + ("" if point.stationary else " (not stationary)"))
-    files += _family_figures(points, out, formats, alpha_a, alpha_b)
+    alpha_2013 = _alpha_2013(points, alpha_2013, log)
+    files += _family_figures(points, out, formats, alpha_a, alpha_b, alpha_2013["alpha"])
     _write_csv(out / "runs.csv", rows)
     manifest = {"files": [str(f) for f in files], "runs": rows,
-                "snapshot_suggestions": suggestions}
+                "snapshot_suggestions": suggestions, "alpha_2013": alpha_2013}
     (out / "figures.json").write_text(json.dumps(manifest, indent=2) + "\n")
     return manifest
 
@@ -274,8 +294,23 @@ def _kept_row(point: F.RunPoint, tag: str) -> dict:
                 len(s.get("stationary_cycles") or []), events[0]["mu_m"] if events else None)
 
 
+def _alpha_2013(points, asked, log) -> dict:
+    """The 2013 model's alpha for Fig. S3: as asked, or fitted to the W/H = 1 runs (the
+    paper's value where fewer than two runs can be fitted)."""
+    if asked != "fit":
+        return {"alpha": asked, "fitted": False}
+    fit = F.fit_alpha_2013(points)
+    if fit is None:
+        log(f"--alpha-2013 fit: fewer than two W/H = 1 runs of the paper's law; Fig. S3 "
+            f"takes alpha = {F.ALPHA_2013:g}")
+        return {"alpha": F.ALPHA_2013, "fitted": False}
+    log(f"Fig. S3: alpha = {fit.alpha:.4g} fitted to {fit.residuals.size} W/H = 1 runs "
+        f"(rms residual of mu_M {fit.rms:.4f})")
+    return {"alpha": fit.alpha, "fitted": True, "rms": fit.rms, "runs": fit.residuals.size}
+
+
 def _family_figures(points, out: Path, formats, alpha_a: float,
-                    alpha_b: float) -> list[Path]:
+                    alpha_b: float, alpha_2013: float) -> list[Path]:
     """Figs. 2(b,c), 3(c,d), 4 and S3 over the runs of each physics family (``_f<k>``
     appended when there are several)."""
     families = []  # by equality: a family may hold lists, which cannot be hashed
@@ -291,7 +326,8 @@ def _family_figures(points, out: Path, formats, alpha_a: float,
         files += F.fig3c(sel, out / f"fig3c{sfx}", formats, alpha=alpha_a)
         files += F.fig3d(sel, out / f"fig3d{sfx}", formats, alpha=alpha_b)
         files += F.fig4(sel, out / f"fig4{sfx}", formats)
-        files += F.fig_s3(sel, out / f"figS3{sfx}", formats, alpha_a=alpha_a)
+        files += F.fig_s3(sel, out / f"figS3{sfx}", formats, alpha_a=alpha_a,
+                          alpha_2013=alpha_2013)
     return files
 
 
@@ -343,7 +379,8 @@ def main(args) -> int:
         raise ValueError(f"--formats {bad} not among png, pdf, svg")
     manifest = build(args.source, args.out, formats=args.formats, alpha_a=args.alpha_a,
                      alpha_b=args.alpha_b, drop=args.drop, pyvista=args.pyvista,
-                     animate=args.animate, animate_every=args.animate_every)
+                     animate=args.animate, animate_every=args.animate_every,
+                     alpha_2013=args.alpha_2013)
     print(f"wrote {len(manifest['files'])} files to {args.out} (list: figures.json; "
           "measured mu_M and A_c/A_0: runs.csv)")
     for tag, t in manifest["snapshot_suggestions"].items():
