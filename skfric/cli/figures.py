@@ -147,9 +147,9 @@ def _alpha_or_fit(text: str):
 
 
 def build(source: Path, out: Path, formats=F.FORMATS, alpha_a: float = ALPHA_A,
-          alpha_b: float = ALPHA_B, drop: float | None = None, pyvista: bool = False,
-          animate: bool = False, animate_every: int | None = None, log=print,
-          alpha_2013: float | str = F.ALPHA_2013) -> dict:
+          alpha_b: float = ALPHA_B, alpha_2013: float | str = F.ALPHA_2013,
+          drop: float | None = None, pyvista: bool = False, animate: bool = False,
+          animate_every: int | None = None, log=print) -> dict:
     """Make every figure the runs under ``source`` allow; return the manifest.
 
     Parameters
@@ -378,9 +378,9 @@ def main(args) -> int:
     if bad:
         raise ValueError(f"--formats {bad} not among png, pdf, svg")
     manifest = build(args.source, args.out, formats=args.formats, alpha_a=args.alpha_a,
-                     alpha_b=args.alpha_b, drop=args.drop, pyvista=args.pyvista,
-                     animate=args.animate, animate_every=args.animate_every,
-                     alpha_2013=args.alpha_2013)
+                     alpha_b=args.alpha_b, alpha_2013=args.alpha_2013, drop=args.drop,
+                     pyvista=args.pyvista, animate=args.animate,
+                     animate_every=args.animate_every)
     print(f"wrote {len(manifest['files'])} files to {args.out} (list: figures.json; "
           "measured mu_M and A_c/A_0: runs.csv)")
     for tag, t in manifest["snapshot_suggestions"].items():
