@@ -95,13 +95,19 @@ def row(name: str, summary: dict) -> list[str]:
 
 
 def table(folders) -> str:
-    """The Markdown table of the kept cases of ``folders``, family by family."""
+    """The Markdown table of the kept cases of ``folders``, family by family, then each
+    family's count of cases and their summed wall time."""
     lines = ["| family | " + " | ".join(COLUMNS) + " |", "|---" * (len(COLUMNS) + 1) + "|"]
+    totals = []
     for sweep in folders:
-        for folder, summary in completed_cases(sweep):
+        cases = completed_cases(sweep)
+        for folder, summary in cases:
             lines.append(f"| {Path(sweep).name} | " + " | ".join(row(folder.name, summary))
                          + " |")
-    return "\n".join(lines)
+        hours = sum(summary["wall_s"] for _, summary in cases) / 3600
+        totals.append(f"{Path(sweep).name}: {len(cases)} case{'' if len(cases) == 1 else 's'}, "
+                      f"{hours:.1f} h")
+    return "\n".join(lines) + "\n\nWall time of the kept cases: " + "; ".join(totals) + "."
 
 
 def _measured(summary: dict) -> tuple[float, float, str] | None:
