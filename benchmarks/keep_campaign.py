@@ -25,6 +25,7 @@ from __future__ import annotations
 import argparse
 import json
 import shutil
+import statistics
 from pathlib import Path
 
 #: The files of a case folder that are kept.
@@ -111,15 +112,19 @@ def table(folders) -> str:
 
 
 def _measured(summary: dict) -> tuple[float, float, str] | None:
-    """``(mu_M, A_c/A_0 at the crossing, "stationary" or "last")`` of a case, None without
-    a bulk slip."""
+    """``(mu_M, A_c/A_0 at the crossing, which)`` of a case: the stationary values, else
+    the last bulk slip's (as the figures take them; ``which`` then also gives the mean and
+    spread of the bulk slips after the first); None without a bulk slip."""
     if summary.get("stationary"):
         return (summary["mu_m_stationary"], summary["A_c_crossing_stationary"],
                 "stationary")
-    bulk = [i for i, e in enumerate(summary.get("events", [])) if e["bulk"]]
+    bulk = [e["mu_m"] for e in summary.get("events", []) if e["bulk"]]
     if not bulk:
         return None
-    return (summary["events"][bulk[-1]]["mu_m"], summary["A_c_crossing_over_A0"][-1], "last")
+    later = bulk[1:] or bulk  # the spread of the slips after the first, to show the scatter
+    which = (f"last; later {statistics.fmean(later):.4f} ± {statistics.pstdev(later):.4f}"
+             if len(later) > 1 else "last")
+    return bulk[-1], summary["A_c_crossing_over_A0"][-1], which
 
 
 def comparison(summary: dict) -> dict | None:
@@ -141,6 +146,10 @@ def comparison(summary: dict) -> dict | None:
             "large_w": float(large_w.mu_m(p_ext, g["W"], ALPHA_B, mp))}
 
 
+def _against(measured: float, theory: float) -> str:
+    return f"{theory:.4f} ({100 * (measured / theory - 1):+.1f} %)"
+
+
 def compare(folders) -> str:
     """The Markdown table of :func:`comparison` for the kept cases of ``folders``, and the
     largest deviations."""
@@ -153,17 +162,13 @@ def compare(folders) -> str:
             if c is None:
                 continue
             g = summary["params"]["geometry"]
-            name = f"{Path(sweep).name}/{folder.name}"
-            dev6.append((c["mu_m"] - c["eq6"], name))
-
-            def theory(value):
-                return f"{value:.4f} ({100 * (c['mu_m'] / value - 1):+.1f} %)"
+            dev6.append((c["mu_m"] - c["eq6"], f"{Path(sweep).name}/{folder.name}"))
+            mu = f"{c['mu_m']:.4f}" + ("" if c["which"] == "stationary" else f" ({c['which']})")
             lines.append(
                 f"| {Path(sweep).name} | {folder.name} | {g['L'] / g['H']:g} | "
-                f"{g['W'] / g['H']:g} | {summary['params']['loading']['p_ext']:g} | "
-                f"{c['mu_m']:.4f}{'' if c['which'] == 'stationary' else ' (last)'} | "
+                f"{g['W'] / g['H']:g} | {summary['params']['loading']['p_ext']:g} | {mu} | "
                 f"{c['area']:.3f} | {c['eq6']:.4f} | {c['mu_m'] - c['eq6']:+.4f} | "
-                f"{theory(c['large_l'])} | {theory(c['large_w'])} |")
+                f"{_against(c['mu_m'], c['large_l'])} | {_against(c['mu_m'], c['large_w'])} |")
     if dev6:
         worst = max(dev6, key=lambda d: abs(d[0]))
         lo, hi = min(d for d, _ in dev6), max(d for d, _ in dev6)

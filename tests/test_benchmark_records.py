@@ -183,7 +183,7 @@ def test_keep_campaign_compares_each_case_with_eq6_at_its_own_critical_area():
     assert c["large_l"] == pytest.approx(law["mu_s"])  # L/H = 1: the whole interface slips
     drifting = json.loads((kept / "W4_rod_side0.2/summary.json").read_text())
     c = keep.comparison(drifting)
-    assert c["which"] == "last" and c["mu_m"] == pytest.approx(0.2170, abs=5e-5)
+    assert c["which"].startswith("last") and c["mu_m"] == pytest.approx(0.2170, abs=5e-5)
     assert c["area"] == drifting["A_c_crossing_over_A0"][-1]
     table = keep.compare([ROOT / "benchmarks/results/campaign/h10-rod"])
-    assert "| W4_rod_side0.2 | 1 | 4 | 0.006 | 0.2170 (last) |" in table
+    assert "| W4_rod_side0.2 | 1 | 4 | 0.006 | 0.2170 (last; later 0.2113 ± 0.0045) |" in table
