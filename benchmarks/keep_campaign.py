@@ -3,6 +3,7 @@
     python benchmarks/keep_campaign.py keep RUNS/FAMILY benchmarks/results/campaign/FAMILY
     python benchmarks/keep_campaign.py table benchmarks/results/campaign/h10-W ...
     python benchmarks/keep_campaign.py compare benchmarks/results/campaign/h10-W ...
+    python benchmarks/keep_campaign.py docs docs/reproducing.md benchmarks/results/campaign/h10-W ...
 
 ``keep`` copies ``case.json`` and ``summary.json`` of every completed case of a sweep folder
 (and its ``sweep.csv``) into the repository: a few kB per case, no checkpoints or series.
@@ -18,6 +19,9 @@ precursor area where the slip speed crosses v_quasi, just before bulk sliding; s
 the paper's eq. (6) at the case's own A_c/A_0 (at the crossing) and against the large-L and
 large-W models (alpha_A = alpha_B = 0.2, the case's own parameters), then the largest
 deviations.
+
+``docs`` writes both into the page between their markers (``<!-- campaign table: ... -->``
+... ``<!-- end of the campaign table -->``, and the same for the comparison table).
 """
 
 from __future__ import annotations
@@ -177,6 +181,21 @@ def compare(folders) -> str:
     return "\n".join(lines)
 
 
+#: The page's markers around each generated table, and what fills them.
+MARKED = {"campaign table": table, "comparison table": compare}
+
+
+def write_docs(page: Path, folders) -> None:
+    """Replace the tables between the markers of ``page`` by the tables of ``folders``."""
+    text = Path(page).read_text()
+    for name, make in MARKED.items():
+        head = f"<!-- {name}: "
+        start = text.index("-->", text.index(head)) + len("-->")
+        end = text.index(f"<!-- end of the {name} -->")
+        text = text[:start] + "\n" + make(folders) + "\n" + text[end:]
+    Path(page).write_text(text)
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -187,14 +206,20 @@ def main(argv=None) -> int:
     t.add_argument("folders", type=Path, nargs="+")
     c = sub.add_parser("compare", help="print the kept cases against eq. (6) and the models")
     c.add_argument("folders", type=Path, nargs="+")
+    d = sub.add_parser("docs", help="write both tables into a page between their markers")
+    d.add_argument("page", type=Path)
+    d.add_argument("folders", type=Path, nargs="+")
     args = parser.parse_args(argv)
     if args.command == "keep":
         names = keep(args.sweep, args.dest)
         print(f"kept {len(names)} case(s) in {args.dest}: {', '.join(names) or 'none'}")
     elif args.command == "table":
         print(table(args.folders))
-    else:
+    elif args.command == "compare":
         print(compare(args.folders))
+    else:
+        write_docs(args.page, args.folders)
+        print(f"wrote the campaign and comparison tables into {args.page}")
     return 0
 
 

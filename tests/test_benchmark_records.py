@@ -187,3 +187,19 @@ def test_keep_campaign_compares_each_case_with_eq6_at_its_own_critical_area():
     assert c["area"] == drifting["A_c_crossing_over_A0"][-1]
     table = keep.compare([ROOT / "benchmarks/results/campaign/h10-rod"])
     assert "| W4_rod_side0.2 | 1 | 4 | 0.006 | 0.2170 (last; later 0.2113 ± 0.0045) |" in table
+
+
+def test_keep_campaign_writes_both_tables_between_their_markers_only(tmp_path):
+    """Catches a docs update that drops the text around the tables or leaves a stale row."""
+    keep = _benchmark("keep_campaign")
+    kept = [ROOT / "benchmarks/results/campaign/h10-rod"]
+    page = tmp_path / "page.md"
+    page.write_text("intro\n<!-- campaign table: cmd -->\n| stale |\n<!-- end of the campaign "
+                    "table -->\nmiddle\n<!-- comparison table: x -->\n<!-- end of the "
+                    "comparison table -->\nend\n")
+    keep.write_docs(page, kept)
+    text = page.read_text()
+    assert "| stale |" not in text
+    assert text.startswith("intro\n<!-- campaign table: cmd -->\n" + keep.table(kept) + "\n")
+    assert ("middle\n<!-- comparison table: x -->\n" + keep.compare(kept)
+            + "\n<!-- end of the comparison table -->\nend\n") in text
