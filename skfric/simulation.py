@@ -93,6 +93,7 @@ class Simulation:
         self.resumed_from = None
         self.stopped_by = None  # why the loading stage ended (see _result's "stopped_by")
         self._events_checked = 0  # finished events the stationarity test has seen
+        self._events_at_start = 0  # finished events of the checkpoint a resumed run started from
 
     def _time_step(self, resume_dt: float | None) -> float:
         """The step of ``params.numerics`` on this mesh, or ``resume_dt`` where it differs
@@ -259,9 +260,9 @@ class Simulation:
         drops = DropTracker(drop)
         for row in rec.rows:
             drops.push(row[COLUMN["ratio"]])
-        if not fresh:  # the run that wrote the checkpoint tested the events it had finished,
-            # so a run that stopped at stationary cycles goes on to its next event
-            self._events_checked = drops.finished
+        if not fresh:  # the checkpoint's events: tested once more, for the cap only
+            self._events_at_start = drops.finished
+            self._events_checked = max(drops.finished - 1, 0)
         # a checkpoint is written after the snapshots due at its record were taken
         pending = sorted(u for u in p.snapshot_u if fresh or u > loop.rod_displacement)
         bar = Progress("U", total=p.u_end, enabled=progress)
@@ -308,8 +309,9 @@ class Simulation:
         ``"events"`` once ``stop_after_events`` events are over; with ``until_stationary``,
         ``"stationary"`` once the finished events' bulk cycles are stationary
         (:func:`skfric.events.stationary`), else ``"bulk_cap"`` once that many bulk events
-        are over. The event analysis runs once per finished event; a resumed run tests
-        only the events that finish after its checkpoint."""
+        are over. The event analysis runs once per finished event. A resumed run tests for
+        stationary cycles only once an event has finished after its checkpoint (so a run
+        that stopped there goes on to its next event), and for the cap at once."""
         p = self.params
         if p.stop_after_events is not None and drops.finished >= p.stop_after_events:
             return "events"
@@ -320,7 +322,7 @@ class Simulation:
             self.recorder.series(), p.geometry.L * p.geometry.W,
             events.default_v_quasi(p.to_dict()), drop)
         finished = analysis.events[:drops.finished]
-        if events.stationary(finished) is not None:
+        if drops.finished > self._events_at_start and events.stationary(finished) is not None:
             return "stationary"
         if sum(e.bulk for e in finished) >= p.until_stationary:
             return "bulk_cap"

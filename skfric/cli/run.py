@@ -53,7 +53,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                             "checkpoint, into DIR. --u-end, --stop-after-events, "
                             "--snapshot-u and --snapshot-du may extend it; any other "
                             "parameter flag must repeat the checkpoint's value. A run that "
-                            "stopped at stationary cycles goes on to its next event")
+                            "stopped at stationary cycles goes on to its next event (within "
+                            "its --until-stationary cap)")
     files.add_argument("--quiet", action="store_true", help="no progress display")
     return p
 
