@@ -5,7 +5,7 @@
 #
 # runs the sweep of FAMILY into RUNS/FAMILY (default RUNS: ~/skfric-runs/campaign). Every
 # case: preset iwashita2023-corrected (the default), the frictionless static relaxation,
-# then the push until the bulk cycles are stationary or 6 bulk events are over.
+# then the push until the bulk cycles are stationary or 8 bulk events are over.
 #
 # The cases run a pressure at a time (--order p_ext): every shape at P_ext/E = 0.002 first,
 # where the cycles are shortest, so an interrupted family has the whole shape dependence
@@ -45,5 +45,5 @@ if [ -d "$kept/cases" ]; then
     [ -e "$runs/$family/cases/$name" ] || cp -r "$case" "$runs/$family/cases/$name"
   done
 fi
-exec skfric sweep "${grid[@]}" --order p_ext --dx $dx --relax static --until-stationary 6 --u-end 0.4 \
+exec skfric sweep "${grid[@]}" --order p_ext --dx $dx --relax static --until-stationary 8 --u-end 0.4 \
   --checkpoint-every-s 120 --out "$runs/$family" "${@:3}"
