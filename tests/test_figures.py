@@ -54,12 +54,15 @@ def test_skfric_figures_writes_every_promised_file(stored, tmp_path, capsys):
         assert (out / name).stat().st_size > 5000, name
     # the bare run gets the --snapshot-u values that would give its maps
     text = capsys.readouterr().out
-    assert "nested__bare: no snapshot within a record of U_1..U_4" in text
+    assert "nested__bare: no snapshot at the records of U_1..U_4" in text
     assert "for exact maps rerun with --snapshot-u" in text
     sugg = manifest["snapshot_suggestions"]
-    assert set(sugg) == {"nested__bare"}
     t = events.snapshot_targets(events.analyse(r))
     du = r.summary["params"]["geometry"]["dx"] / 5000
+    # a run with snapshots gets them too unless one lies on each target's own record
+    # (its snapshots are 1e-4 apart, its records du)
+    missed = any(np.abs(np.asarray(r.interface["U"]) - u).min() > du / 2 for u in t.values())
+    assert set(sugg) == ({"nested__bare", "withsnap"} if missed else {"nested__bare"})
     for key, u in t.items():
         assert sugg["nested__bare"][key] == pytest.approx(u - du / 2, rel=1e-12)
     # the table holds the event analysis' numbers

@@ -332,14 +332,16 @@ def _family_figures(points, out: Path, formats, alpha_a: float,
 
 
 def _covered(result, targets) -> bool:
-    """Whether every target has a snapshot within two records."""
+    """Whether every target (the U of a record) has its own snapshot: one within half a
+    record. A neighbouring record is not enough, since a precursor burst can grow and
+    arrest within a few records."""
     snap = F.snapshots(result)
     if not snap:
         return False
     import numpy as np
     U = np.asarray(snap["U"])
     du = record_du_of(result.summary["params"])
-    return all(np.min(np.abs(U - u)) <= 2 * du for u in targets.values())
+    return all(np.min(np.abs(U - u)) <= 0.5 * du for u in targets.values())
 
 
 def _fmt(x) -> str:
@@ -385,6 +387,6 @@ def main(args) -> int:
           "measured mu_M and A_c/A_0: runs.csv)")
     for tag, t in manifest["snapshot_suggestions"].items():
         us = " ".join(f"{u:.6g}" for u in t.values())
-        print(f"{tag}: no snapshot within a record of U_1..U_4 (the maps use the nearest); "
+        print(f"{tag}: no snapshot at the records of U_1..U_4 (the maps use the nearest); "
               f"for exact maps rerun with --snapshot-u {us}")
     return 0
