@@ -578,7 +578,7 @@ def fig_s12(result: Result, path, formats=FORMATS, U: float | None = None, analy
     H, L, W = g["H"], g["L"], g["W"]
     tall = L >= W
     if tall:  # three maps side by side, each 3.2 in high (+ its colour bar)
-        shape, size = (1, 3), (3 * (3.2 * W / L + 1.3), 4.2)
+        shape, size = (1, 3), (3 * (3.2 * W / L + 2.0), 4.2)
     else:  # three maps stacked, each 6 in wide
         shape, size = (3, 1), (7.5, 3 * (6.0 * L / W + 0.9))
     fig, axes = plt.subplots(*shape, figsize=size, constrained_layout=True)
