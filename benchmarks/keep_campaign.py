@@ -144,8 +144,8 @@ def comparison(summary: dict) -> dict | None:
         return None
     mu, area, which = measured
     g, p_ext = summary["params"]["geometry"], summary["params"]["loading"]["p_ext"]
-    return {"mu_m": mu, "which": which, "area": area,
-            "eq6": mp.mu_k + mp.dmu * area,
+    return {"mu_m": mu, "which": which, "area": area,  # area None: no crossing recorded
+            "eq6": None if area is None else mp.mu_k + mp.dmu * area,
             "large_l": float(large_l.mu_m(p_ext, g["L"], ALPHA_A, mp)),
             "large_w": float(large_w.mu_m(p_ext, g["W"], ALPHA_B, mp))}
 
@@ -166,13 +166,16 @@ def compare(folders) -> str:
             if c is None:
                 continue
             g = summary["params"]["geometry"]
-            dev6.append((c["mu_m"] - c["eq6"], f"{Path(sweep).name}/{folder.name}"))
             mu = f"{c['mu_m']:.4f}" + ("" if c["which"] == "stationary" else f" ({c['which']})")
+            eq6 = "- | - | -"
+            if c["eq6"] is not None:
+                dev6.append((c["mu_m"] - c["eq6"], f"{Path(sweep).name}/{folder.name}"))
+                eq6 = f"{c['area']:.3f} | {c['eq6']:.4f} | {c['mu_m'] - c['eq6']:+.4f}"
             lines.append(
                 f"| {Path(sweep).name} | {folder.name} | {g['L'] / g['H']:g} | "
                 f"{g['W'] / g['H']:g} | {summary['params']['loading']['p_ext']:g} | {mu} | "
-                f"{c['area']:.3f} | {c['eq6']:.4f} | {c['mu_m'] - c['eq6']:+.4f} | "
-                f"{_against(c['mu_m'], c['large_l'])} | {_against(c['mu_m'], c['large_w'])} |")
+                f"{eq6} | {_against(c['mu_m'], c['large_l'])} | "
+                f"{_against(c['mu_m'], c['large_w'])} |")
     if dev6:
         worst = max(dev6, key=lambda d: abs(d[0]))
         lo, hi = min(d for d, _ in dev6), max(d for d, _ in dev6)
