@@ -181,12 +181,15 @@ def test_keep_campaign_compares_each_case_with_eq6_at_its_own_critical_area():
                                      rel=1e-12)
     assert c["large_w"] == pytest.approx(0.3102, abs=5e-5)
     assert c["large_l"] == pytest.approx(law["mu_s"])  # L/H = 1: the whole interface slips
-    drifting = json.loads((kept / "W4_rod_side0.2/summary.json").read_text())
-    c = keep.comparison(drifting)
-    assert c["which"].startswith("last") and c["mu_m"] == pytest.approx(0.2170, abs=5e-5)
-    assert c["area"] == drifting["A_c_crossing_over_A0"][-1]
+    irregular = json.loads((kept / "W4_rod_side0.2/summary.json").read_text())
+    assert not irregular["stationary"]
+    bulk = [e["mu_m"] for e in irregular["events"] if e["bulk"]]
+    c = keep.comparison(irregular)
+    assert c["mu_m"] == bulk[-1] and c["area"] == irregular["A_c_crossing_over_A0"][-1]
+    later = np.array(bulk[1:])
+    assert c["which"] == f"last; later {later.mean():.4f} ± {later.std():.4f}"
     table = keep.compare([ROOT / "benchmarks/results/campaign/h10-rod"])
-    assert "| W4_rod_side0.2 | 1 | 4 | 0.006 | 0.2170 (last; later 0.2113 ± 0.0045) |" in table
+    assert f"| W4_rod_side0.2 | 1 | 4 | 0.006 | {bulk[-1]:.4f} ({c['which']}) |" in table
 
 
 def test_keep_campaign_writes_both_tables_between_their_markers_only(tmp_path):
