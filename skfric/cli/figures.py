@@ -178,7 +178,8 @@ def build(source: Path, out: Path, formats=F.FORMATS, alpha_a: float = ALPHA_A,
     dict
         ``files`` (list of str), ``runs`` (per run: tag, sizes, ``mu_M``, ``A_c/A_0``, ...),
         ``snapshot_suggestions`` (tag -> ``U_1..U_4``), ``alpha_2013`` (the value of
-        Fig. S3, with ``fitted``, the rms residual and the number of runs when fitted).
+        Fig. S3, with ``fitted``, and when fitted the rms residual, the number of runs and
+        of those where the model is clipped at mu_S).
     """
     sources = [Path(source)] if isinstance(source, (str, Path)) else [Path(s) for s in source]
     runs = _tagged_runs(sources)
@@ -305,8 +306,10 @@ def _alpha_2013(points, asked, log) -> dict:
             f"takes alpha = {F.ALPHA_2013:g}")
         return {"alpha": F.ALPHA_2013, "fitted": False}
     log(f"Fig. S3: alpha = {fit.alpha:.4g} fitted to {fit.residuals.size} W/H = 1 runs "
-        f"(rms residual of mu_M {fit.rms:.4f})")
-    return {"alpha": fit.alpha, "fitted": True, "rms": fit.rms, "runs": fit.residuals.size}
+        f"(rms residual of mu_M {fit.rms:.4f}; at {fit.n_clipped} of them the model has the "
+        "whole interface slip, mu_M = mu_S, and they do not move alpha)")
+    return {"alpha": fit.alpha, "fitted": True, "rms": fit.rms, "runs": fit.residuals.size,
+            "clipped": fit.n_clipped}
 
 
 def _family_figures(points, out: Path, formats, alpha_a: float,
