@@ -71,13 +71,13 @@ def test_a_run_stopped_at_stationary_cycles_resumes_for_one_more_event(
     n = stationary_run.series["U"].size
     for name, data in stationary_run.series.items():
         np.testing.assert_array_equal(more.series[name][:n], data, err_msg=name)
+    (u_snap,) = more.interface["U"]  # at the first record past u_next
+    assert u_next <= u_snap < u_next + np.diff(more.series["U"][-2:])[0] * 1.01
     # the cap stays a cap: resumed with the stationary run's six bulk slips as the cap, it
     # stops at once
     capped = Simulation.resume(stationary_folder, PARAMS.replace(until_stationary=6))
     c = capped.run(threads=1).summary
     assert c["stopped_by"] == "bulk_cap" and c["steps"] == s["steps"]
-    (u_snap,) = more.interface["U"]  # at the first record past u_next
-    assert u_next <= u_snap < u_next + np.diff(more.series["U"][-2:])[0] * 1.01
 
 
 def _summary(stopped_by, end_u, u_end=0.05, events=None, cap=None):
