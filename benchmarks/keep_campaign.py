@@ -116,30 +116,28 @@ def table(folders) -> str:
 
 
 def _measured(summary: dict) -> tuple[float, float, str] | None:
-    """``(mu_M, A_c/A_0 at the crossing, which)`` of a case: the stationary values, else
-    the last bulk slip's (as the figures take them; ``which`` then also gives the mean and
-    spread of the bulk slips after the first); None without a bulk slip."""
-    if summary.get("stationary"):
-        return (summary["mu_m_stationary"], summary["A_c_crossing_stationary"],
-                "stationary")
-    bulk = [e["mu_m"] for e in summary.get("events", []) if e["bulk"]]
-    if not bulk:
+    """``(mu_M, A_c/A_0 at the crossing, which)`` of a case, as the figures take them
+    (:func:`skfric.events.kept_values`; ``which`` also gives the mean and spread of the bulk
+    slips after the first when not stationary); None without a bulk slip."""
+    from skfric.events import kept_values
+    kept = kept_values(summary)
+    if kept is None or not kept["bulk"]:
         return None
-    later = bulk[1:] or bulk  # the spread of the slips after the first, to show the scatter
+    if kept["stationary"]:
+        return kept["mu_m"], kept["area_c_crossing"], "stationary"
+    later = summary["mu_m_bulk"][1:] or summary["mu_m_bulk"]  # the scatter after the first
     which = (f"last; later {statistics.fmean(later):.4f} ± {statistics.pstdev(later):.4f}"
              if len(later) > 1 else "last")
-    return bulk[-1], summary["A_c_crossing_over_A0"][-1], which
+    return kept["mu_m"], kept["area_c_crossing"], which
 
 
 def comparison(summary: dict) -> dict | None:
     """mu_M of a case against eq. (6) at its own A_c/A_0 and against the two 1D models
     (None without a bulk slip or for a law other than the paper's)."""
-    from types import SimpleNamespace
-
     from skfric.analysis import large_l, large_w
     from skfric.figures import ALPHA_A, ALPHA_B, model_params
     measured = _measured(summary)
-    mp = model_params(SimpleNamespace(summary=summary))
+    mp = model_params(summary["params"])
     if measured is None or mp is None:
         return None
     mu, area, which = measured

@@ -246,14 +246,46 @@ class EventAnalysis:
         }
 
     def best_mu_m(self) -> tuple[float | None, float | None, bool]:
-        """``(mu_M, A_c/A_0, stationary)``: the stationary values, else the last bulk event's,
-        else the last event's (None, None, False without events)."""
-        if self.stationary is not None:
-            return self.stationary.mu_m, self.stationary.area_c, True
-        pool = self.bulk or self.events
-        if not pool:
+        """``(mu_M, A_c/A_0, stationary)`` of :func:`kept_values` (None, None, False without
+        events)."""
+        kept = kept_values(self.summary())
+        if kept is None:
             return None, None, False
-        return pool[-1].mu_m, pool[-1].area_c, False
+        return kept["mu_m"], kept["area_c"], kept["stationary"]
+
+
+def kept_values(entries: dict) -> dict | None:
+    """The values a run stands for: its stationary means, else its last bulk event's, else
+    its last event's.
+
+    Parameters
+    ----------
+    entries : dict
+        The event entries of a ``summary.json`` (:meth:`EventAnalysis.summary`), or the
+        whole summary.
+
+    Returns
+    -------
+    dict or None
+        ``mu_m``, ``area_c`` and ``area_c_crossing`` (``A_c/A_0`` by the two definitions),
+        ``mu_m_std`` and ``area_c_std`` (the spread over the stationary cycles, 0 when not
+        stationary), ``stationary`` and ``bulk`` (whether the values are those of bulk
+        slips); None without events.
+    """
+    if entries.get("stationary"):
+        return {"mu_m": entries["mu_m_stationary"], "area_c": entries["A_c_stationary"],
+                "area_c_crossing": entries.get("A_c_crossing_stationary"),
+                "mu_m_std": entries["mu_m_stationary_std"],
+                "area_c_std": entries["A_c_stationary_std"], "stationary": True, "bulk": True}
+    found = entries.get("events", [])
+    bulk = [e for e in found if e["bulk"]]
+    pool = bulk or found
+    if not pool:
+        return None
+    last = pool[-1]
+    return {"mu_m": last["mu_m"], "area_c": last["area_c"],
+            "area_c_crossing": last.get("area_c_crossing"), "mu_m_std": 0.0, "area_c_std": 0.0,
+            "stationary": False, "bulk": bool(bulk)}
 
 
 def _check_series(series: dict) -> int:

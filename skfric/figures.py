@@ -84,10 +84,10 @@ def _guides(ax, law: dict, horizontal: bool = True) -> None:
             ax.axhline(law[key], ls=style, lw=0.8, color="gray", label=label)
 
 
-def model_params(result):
-    """:class:`skfric.analysis.ModelParams` of a run (None unless its law is the paper's
-    velocity-weakening law, the one the simplified models assume)."""
-    p = result.summary["params"]
+def model_params(p: dict):
+    """:class:`skfric.analysis.ModelParams` of a run's parameters (its ``summary["params"]``;
+    None unless its law is the paper's velocity-weakening law, the one the simplified models
+    assume)."""
     law = p["law"]
     if law.get("name") != "velocity-weakening":
         return None
@@ -148,40 +148,31 @@ class KeptRun:
     summary: dict
 
 
-def _point(result, name, mu, area_c, mu_std, area_std, stationary) -> RunPoint:
+def _point(result, name: str, kept: dict | None) -> RunPoint:
+    """A :class:`RunPoint` of ``result`` with the values of :func:`skfric.events.kept_values`."""
     p = result.summary["params"]
     g, lo = p["geometry"], p["loading"]
     law = tuple(sorted((k, v) for k, v in p["law"].items()))
     mat = tuple(sorted(p["material"].items()))
     family = (law, mat, lo["v_rod"], g["dx"], g["H"])
+    kept = kept or {"mu_m": None, "area_c": None, "mu_m_std": 0.0, "area_c_std": 0.0,
+                    "stationary": False}
     return RunPoint(name=name, result=result, L=g["L"], W=g["W"], H=g["H"], p_ext=lo["p_ext"],
-                    dx=g["dx"], mu_m=mu, area_c=area_c, mu_m_std=mu_std, area_c_std=area_std,
-                    stationary=stationary, family=family)
+                    dx=g["dx"], mu_m=kept["mu_m"], area_c=kept["area_c"],
+                    mu_m_std=kept["mu_m_std"], area_c_std=kept["area_c_std"],
+                    stationary=kept["stationary"], family=family)
 
 
 def run_point(result: Result, name: str = "", **settings) -> RunPoint:
     """Reduce a run to a :class:`RunPoint` (event analysis with ``settings``, see
-    :func:`skfric.events.analyse`)."""
-    a = ev.analyse(result, **settings)
-    mu, ac, stationary = a.best_mu_m()
-    st = a.stationary
-    return _point(result, name, mu, ac, st.mu_m_std if st else 0.0,
-                  st.area_c_std if st else 0.0, stationary)
+    :func:`skfric.events.analyse`; values chosen by :func:`skfric.events.kept_values`)."""
+    return _point(result, name, ev.kept_values(ev.analyse(result, **settings).summary()))
 
 
 def kept_point(summary: dict, name: str = "") -> RunPoint:
     """A :class:`RunPoint` from a ``summary.json`` alone: the event analysis the run
-    recorded (its ``event_settings``), with the same choice as :func:`run_point` (the
-    stationary values, else the last bulk event's, else the last event's)."""
-    if summary.get("stationary"):
-        values = (summary["mu_m_stationary"], summary["A_c_stationary"],
-                  summary["mu_m_stationary_std"], summary["A_c_stationary_std"], True)
-    else:
-        events = summary.get("events", [])
-        pool = [e for e in events if e["bulk"]] or events
-        values = ((pool[-1]["mu_m"], pool[-1]["area_c"], 0.0, 0.0, False) if pool
-                  else (None, None, 0.0, 0.0, False))
-    return _point(KeptRun(summary), name, *values)
+    recorded (its ``event_settings``), with the same choice as :func:`run_point`."""
+    return _point(KeptRun(summary), name, ev.kept_values(summary))
 
 
 def _points(results) -> list[RunPoint]:
@@ -339,7 +330,7 @@ def _mu_vs_p(points, fixed, vary, theory, alpha, path, formats, quantity, ylabel
         color = f"C{k}"
         _scatter(ax, pts, quantity, _MARKERS[k % len(_MARKERS)], color,
                  rf"${vary}/H = {size:g}$")
-        mp = model_params(pts[0].result)
+        mp = model_params(pts[0].result.summary["params"])
         if mp is not None and theory is not None:
             E = mp.E
             fn = theory.mu_m if quantity == "mu_m" else theory.critical_area
@@ -616,7 +607,7 @@ def fit_alpha_2013(results):
     """
     from .analysis.fit import fit_alpha
     pts = [p for g in _series_by(_points(results), "W", 1.0, "L").values() for p in g]
-    mp = model_params(pts[0].result) if len(pts) >= 2 else None
+    mp = model_params(pts[0].result.summary["params"]) if len(pts) >= 2 else None
     if mp is None:
         return None
     return fit_alpha("otsuki2013", [p.p_ext for p in pts], [p.mu_m for p in pts],
@@ -638,7 +629,7 @@ def fig_s3(results, path, formats=FORMATS, alpha_a: float = ALPHA_A,
     for k, (size, pts) in enumerate(groups.items()):
         color = f"C{k}"
         _scatter(ax, pts, "mu_m", _MARKERS[k % len(_MARKERS)], color, rf"$L/H = {size:g}$")
-        mp = model_params(pts[0].result)
+        mp = model_params(pts[0].result.summary["params"])
         if mp is not None:
             ax.plot(grid / mp.E, otsuki2013.mu_m(grid, size * mp.H, alpha_2013, mp), "-",
                     lw=0.7, color=color)

@@ -145,6 +145,24 @@ def test_an_alternating_sequence_is_stationary_with_period_two():
     assert a.best_mu_m() == (0.33, pytest.approx(0.4), False)
 
 
+def test_kept_values_take_the_stationary_means_else_the_last_bulk_slip():
+    """The rule the figures and the campaign's tables share: an arrested event after the
+    last bulk slip does not replace it; without a bulk slip the last event stands, marked."""
+    def kept(cycles):
+        series, _ = _sawtooth(cycles)
+        return events.kept_values(events.analyse_series(series, 2.0, V_QUASI).summary())
+    k = kept([(0.30, 0.1, 0.4, 30, "bulk"), (0.33, 0.1, 0.5, 30, "bulk"),
+              (0.25, 0.2, 0.2, 30, "arrested")])
+    assert (k["mu_m"], k["stationary"], k["bulk"]) == (0.33, False, True)
+    assert k["area_c"] == pytest.approx(0.5) and k["mu_m_std"] == 0.0
+    k = kept([(0.25, 0.2, 0.2, 30, "arrested"), (0.26, 0.2, 0.3, 30, "arrested")])
+    assert (k["mu_m"], k["bulk"]) == (0.26, False)
+    k = kept([(mu, 0.1, 0.4, 30, "bulk") for mu in [0.30, 0.2960, 0.2962, 0.2961]])
+    assert k["stationary"] and k["bulk"]
+    assert k["mu_m"] == pytest.approx(0.2961, abs=2e-4) and k["area_c"] == pytest.approx(0.4)
+    assert kept([]) is None
+
+
 def test_the_area_at_the_crossing_is_interpolated_in_log_speed():
     """The largest slip speed goes 1e-5, 1e-4 across ``v_quasi = 10**-4.5``: halfway in
     log speed, so the area is halfway between the two records' (0.6 and 0.8); a speed that

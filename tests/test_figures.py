@@ -93,7 +93,7 @@ def test_bad_arguments_name_the_option(stored, tmp_path, argv, name):
 
 def test_model_params_follow_the_run_and_theory_is_the_papers(stored):
     _, r = stored
-    mp = figures.model_params(r)
+    mp = figures.model_params(r.summary["params"])
     p = r.summary["params"]
     assert mp.v_c == p["law"]["v_c"] and mp.eta1 == p["material"]["eta1"]
     assert mp.ve_over_vrod == pytest.approx(0.025)
@@ -187,7 +187,7 @@ def test_the_2013_alpha_fitted_to_the_w1_runs_is_the_one_that_made_them(stored):
     from skfric.analysis import otsuki2013
     _, r = stored
     base = figures.run_point(r)
-    mp = figures.model_params(r)
+    mp = figures.model_params(r.summary["params"])
     made = [dataclasses.replace(base, L=L * base.H, W=base.H, p_ext=p,
                                 mu_m=float(otsuki2013.mu_m(p, L * base.H, 0.03, mp)))
             for L, p in ((1, 0.004), (2, 0.004), (4, 0.002), (4, 0.012))]
