@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import contextlib
 import signal
+import sys
 import threading
 import time
+import types
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
@@ -159,7 +161,8 @@ class Simulation:
 
     def run(self, out: str | Path | None = None, progress: bool = False,
             drop: float = 0.01, observers: Sequence[Callable[["Simulation"], None]] = (),
-            threads="auto", checkpointer: checkpoint.Checkpointer | None = None) -> Result:
+            threads="auto", checkpointer: checkpoint.Checkpointer | None = None,
+            should_stop: Callable[[], bool] | None = None) -> Result:
         """Relax under the load (by ``numerics.relax``), then push with the rod up to
         ``u_end``.
 
@@ -186,13 +189,20 @@ class Simulation:
             count (see :mod:`skfric.threads`). The results do not depend on it.
         checkpointer : skfric.checkpoint.Checkpointer or None
             Writes periodic checkpoints after the records, and a last one when the run
-            completes (its final state).
+            completes (its final state) or stops on request.
+        should_stop : callable or None
+            Called after every record of the loading stage (after the observers and the
+            checkpointer); once it returns True the run stops there as SIGTERM or a first
+            Ctrl-C makes it (see :func:`stop_at_next_record`).
 
         Raises
         ------
         SimulationError
             On a blow-up (non-finite state or runaway energy); names the step, t and U and
             carries the partial result (also written to ``out``).
+        KeyboardInterrupt
+            When the loading stage stopped on request or was interrupted; the result up to
+            there is written to ``out`` first.
         """
         self._wall_start = time.perf_counter()
         tuner = ThreadTuner(threads)
@@ -204,7 +214,8 @@ class Simulation:
                 tuner.restore()
                 raise
         try:
-            status, message = self._load(tuner, progress, drop, observers, checkpointer, fresh)
+            status, message = self._load(tuner, progress, drop, observers, checkpointer, fresh,
+                                         should_stop)
         finally:
             tuner.restore()
         wall_s = self._stage["wall_s"] + time.perf_counter() - self._wall_start
@@ -252,10 +263,12 @@ class Simulation:
         finally:
             relax_bar.close()
 
-    def _load(self, tuner, progress, drop, observers, checkpointer, fresh) -> tuple[str, str]:
+    def _load(self, tuner, progress, drop, observers, checkpointer, fresh,
+              should_stop) -> tuple[str, str]:
         """The loading stage up to ``u_end`` (or the events asked for): chunks of steps, a
-        record after each, then the snapshots, observers and checkpoints due. Returns the
-        status (``"completed"``, ``"blew-up"``, ``"interrupted"``) and its message."""
+        record after each, then the snapshots, observers and checkpoints due, and the stop
+        requests. Returns the status (``"completed"``, ``"blew-up"``, ``"interrupted"``) and
+        its message."""
         p, loop, rec, stage = self.params, self.loop, self.recorder, self._stage
         drops = DropTracker(drop)
         for row in rec.rows:
@@ -268,7 +281,7 @@ class Simulation:
         bar = Progress("U", total=p.u_end, enabled=progress)
         bar.update(loop.rod_displacement)
         try:
-            with interrupt_on_sigterm():
+            with stop_at_next_record() as request:
                 while loop.rod_displacement < p.u_end:
                     self.stopped_by = self._stop(drops, drop)
                     if self.stopped_by is not None:
@@ -294,11 +307,18 @@ class Simulation:
                     if checkpointer is not None:
                         checkpointer(self)
                     bar.update(loop.rod_displacement, f"F_T/F_N={row[COLUMN['ratio']]:.4f}")
+                    if request.by is None and should_stop is not None and should_stop():
+                        request.by = "request"
+                    if request.by is not None:  # at a record: the checkpoint resumes exactly
+                        if checkpointer is not None:
+                            checkpointer.write(self)
+                        return "interrupted", (f"stopped ({request.by}) at U = "
+                                               f"{loop.rod_displacement:.6g}")
                 if self.stopped_by is None:
                     self.stopped_by = "u_end"
                 if checkpointer is not None:
                     checkpointer.write(self)
-        except KeyboardInterrupt:  # Ctrl-C or SIGTERM: keep the record
+        except KeyboardInterrupt:  # a second Ctrl-C or SIGTERM: keep the record
             return "interrupted", "interrupted (Ctrl-C or SIGTERM)"
         finally:
             bar.close()
@@ -400,6 +420,33 @@ def interrupt_on_sigterm():
         yield
     finally:
         signal.signal(signal.SIGTERM, previous)
+
+
+@contextlib.contextmanager
+def stop_at_next_record():
+    """While the loading stage runs, SIGTERM or a first Ctrl-C asks it to stop at its next
+    record, after a last checkpoint there (so a resumed run loses nothing and is bitwise the
+    uninterrupted one); a second one interrupts at once, keeping the record but not the
+    steps since the last checkpoint. Yields the request, whose ``by`` names what made it
+    (None while none did). Only the main thread handles signals: elsewhere ``by`` is set by
+    the caller alone."""
+    request = types.SimpleNamespace(by=None)
+    if threading.current_thread() is not threading.main_thread():
+        yield request
+        return
+
+    def ask(signum, frame):
+        if request.by is not None:
+            raise KeyboardInterrupt(f"signal {signum}")
+        request.by = signal.Signals(signum).name
+        print(f"\n{request.by}: stopping at the next record (again to stop at once)",
+              file=sys.stderr)
+    previous = {s: signal.signal(s, ask) for s in (signal.SIGTERM, signal.SIGINT)}
+    try:
+        yield request
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
 
 
 def run(params: SimulationParams, out=None, progress: bool = False, **kwargs) -> Result:

@@ -400,6 +400,30 @@ def write_case_record(folder, case: Case, params) -> None:
 
 
 # --------------------------------------------------------------------------- one case
+#: File in a sweep's folder that asks its running cases to stop at their next record (with
+#: a checkpoint there); the sweep writes it when it is stopped, and removes it.
+STOP_FILE = "stop-requested"
+
+#: Seconds a stopped sweep waits for its running cases to reach their next record.
+STOP_GRACE_S = 60.0
+
+
+class _StopFile:
+    """``should_stop`` of a case's run: whether the sweep's stop file exists (looked at
+    most once a second)."""
+
+    def __init__(self, path):
+        self.path = Path(path)
+        self._next = -math.inf
+
+    def __call__(self) -> bool:
+        now = time.monotonic()
+        if now < self._next:
+            return False
+        self._next = now + 1.0
+        return self.path.exists()
+
+
 class ProgressFile:
     """Observer that writes the run's ``U`` to ``progress.json`` at most every ``every_s``."""
 
@@ -430,7 +454,9 @@ def run_case(case: Case, root, threads: int = 1, checkpoint_every_s: float = 60.
     go further, resumes from its newest checkpoint; a new one starts from scratch.
     Errors of the case itself (invalid parameters, a blow-up, a relaxation that does not
     end, an unusable checkpoint) are caught, written to ``failed.json`` and returned as a
-    failed row; the process dying is left to dask (which starts the case again).
+    failed row; the process dying is left to dask (which starts the case again). While the
+    sweep's :data:`STOP_FILE` exists a case does not start, and a running one stops at its
+    next record with a checkpoint there (its row: ``unfinished``).
     """
     import numba
 
@@ -446,7 +472,8 @@ def run_case(case: Case, root, threads: int = 1, checkpoint_every_s: float = 60.
         _record_failure(folder, err, time.perf_counter() - t0)
         return table_row(case, root)
     state = case_state(case, root, params)
-    if state.status in FINISHED or state.status == "stale":
+    stop = _StopFile(root / STOP_FILE)
+    if state.status in FINISHED or state.status == "stale" or stop():
         return table_row(case, root, params)
     write_case_record(folder, case, params)
     numba.set_num_threads(max(1, min(int(threads), numba.config.NUMBA_NUM_THREADS)))
@@ -457,7 +484,10 @@ def run_case(case: Case, root, threads: int = 1, checkpoint_every_s: float = 60.
             sim = Simulation(params)
         writer = Checkpointer(folder / "checkpoints", every_steps=checkpoint_every_steps,
                               every_s=checkpoint_every_s)
-        sim.run(out=folder, observers=[ProgressFile(folder)], checkpointer=writer)
+        sim.run(out=folder, observers=[ProgressFile(folder)], checkpointer=writer,
+                should_stop=stop)
+    except KeyboardInterrupt:  # stopped by the sweep: its summary and checkpoint are written
+        pass
     except Exception as err:  # noqa: BLE001 -- any error of the case fails the case only
         _record_failure(folder, err, time.perf_counter() - t0)
     (folder / "progress.json").unlink(missing_ok=True)
@@ -635,6 +665,7 @@ def run_sweep(cases: Sequence[Case], root, *, scheduler: str | None = None,
     root = Path(root).absolute()
     params = prepare(cases, root, recompute=recompute, retry_failed=retry_failed)
     root.mkdir(parents=True, exist_ok=True)
+    (root / STOP_FILE).unlink(missing_ok=True)  # left by a sweep that was killed
     write_atomic(root / "sweep.json", lambda p: p.write_text(json.dumps(
         {"cases": [dataclasses.asdict(c) for c in cases]}, indent=2) + "\n"))
     rows = collect(root, cases, params)
@@ -684,24 +715,46 @@ def _drive(client, todo, cases, params, root, threads, every_s, every_steps, pro
         on_started(client)
     bar = _SweepBar(root, cases, params, todo, progress)
     pending = as_completed(futures, with_results=False)
-    while True:
-        batch = pending.next_batch(block=False)
-        for future in batch:
-            case = futures[future]
-            try:
-                future.result()
-            except Exception as err:  # the worker died too often (KilledWorker), or worse
-                _record_failure(root / "cases" / case.name, err)
-            write_table(root, collect(root, cases, params))
-        if not batch and pending.is_empty():
-            break
-        bar.update()
-        if not batch:
-            time.sleep(0.5)
+    try:
+        while True:
+            batch = pending.next_batch(block=False)
+            for future in batch:
+                case = futures[future]
+                try:
+                    future.result()
+                except Exception as err:  # the worker died too often (KilledWorker), or worse
+                    _record_failure(root / "cases" / case.name, err)
+                write_table(root, collect(root, cases, params))
+            if not batch and pending.is_empty():
+                break
+            bar.update()
+            if not batch:
+                time.sleep(0.5)
+    except KeyboardInterrupt:  # SIGTERM or Ctrl-C: the running cases stop at a checkpoint
+        bar.close()
+        _stop_cases(root, list(futures), cases, params)
+        raise
     bar.close()
     rows = collect(root, cases, params)
     write_table(root, rows)
     return rows
+
+
+def _stop_cases(root: Path, futures, cases, params) -> None:
+    """Ask the running cases to stop at their next record (:data:`STOP_FILE`), wait for them
+    at most :data:`STOP_GRACE_S`, and write the table. A second SIGTERM or Ctrl-C ends the
+    wait; the sweep then loses the steps since each case's last periodic checkpoint."""
+    from distributed import wait
+
+    stop = root / STOP_FILE
+    stop.touch()
+    try:
+        wait(futures, timeout=STOP_GRACE_S)
+    except TimeoutError:
+        pass
+    finally:
+        stop.unlink(missing_ok=True)
+        write_table(root, collect(root, cases, params))
 
 
 class _SweepBar:

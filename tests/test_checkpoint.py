@@ -192,6 +192,8 @@ def test_sigterm_keeps_the_record_and_the_run_resumes_bit_for_bit(tmp_path):
     assert "--resume" in text
     stopped = Result.load(out).summary
     assert stopped["status"] == "interrupted" and stopped["steps"] > 0
+    # it stopped at a record, with a checkpoint there: the resumed run repeats no step
+    assert checkpoint.latest(out / "checkpoints")["meta"]["steps"] == stopped["steps"]
     resumed = _skfric("--resume", str(out), "--quiet", "--threads", "1")
     assert resumed.wait(timeout=300) == 0
     assert reference.wait(timeout=300) == 0
@@ -202,6 +204,30 @@ def test_sigterm_keeps_the_record_and_the_run_resumes_bit_for_bit(tmp_path):
     for name in a:
         np.testing.assert_array_equal(a[name], b[name], err_msg=name)
     assert done["mu_m"] == Result.load(tmp_path / "reference").summary["mu_m"]
+
+
+def test_a_run_asked_to_stop_ends_at_a_record_with_a_checkpoint_there(checkpointed, tmp_path):
+    """``should_stop`` (what a stopped sweep's cases get): the run stops after the record at
+    which it first answers True, writes its result and a checkpoint of that very step, and
+    the resumed run ends as the uninterrupted one did, bit for bit."""
+    folder, written, result = checkpointed
+    asked = []
+
+    def stop():
+        asked.append(True)
+        return len(asked) == 3
+    sim = Simulation(checkpoint.load(written[-1])["params"])
+    writer = Checkpointer(tmp_path / "ckpts", every_s=1e9)  # no periodic checkpoint
+    with pytest.raises(KeyboardInterrupt, match="stopped"):
+        sim.run(out=tmp_path / "out", checkpointer=writer, should_stop=stop)
+    stopped = Result.load(tmp_path / "out")
+    assert stopped.summary["status"] == "interrupted" and len(asked) == 3
+    assert len(stopped.series["U"]) == 4  # the relaxed state's record and three more
+    assert [checkpoint.load(w)["meta"]["steps"] for w in writer.written] == \
+        [stopped.summary["steps"]]
+    again = Simulation.resume(tmp_path / "ckpts").run()
+    for name in result.series:
+        np.testing.assert_array_equal(again.series[name], result.series[name], err_msg=name)
 
 
 def test_a_resumed_run_may_go_further_than_its_u_end(checkpointed):

@@ -123,3 +123,51 @@ def test_an_invalid_case_stops_the_sweep_before_any_work(tmp_path):
     with pytest.raises(ValueError, match="invalid sweep case bad.*p_ext"):
         sweep.run_sweep(cases, tmp_path / "sweep", workers=1, progress=False)
     assert not (tmp_path / "sweep").exists()
+
+
+def test_a_stopped_sweep_stops_its_running_case_at_a_checkpoint_and_resumes_it(tmp_path):
+    """Catches a SIGTERM (a batch system's stop, a session's end) that loses what the
+    running cases computed since their last periodic checkpoint: the sweep exits 130, the
+    case has its interrupted record and a checkpoint of its last step, the table says
+    ``unfinished``, and the same command finishes it as an uninterrupted run would have."""
+    import subprocess
+    import sys
+
+    import numpy as np
+
+    from skfric import checkpoint
+    from skfric.results import Result
+
+    command = [sys.executable, "-m", "skfric.cli", "sweep", "--out", str(tmp_path / "grid"),
+               "--L", "0.5", "--W", "0.5", "--p-ext", "0.004", "--dx", "0.1",
+               "--u-end", "0.0008", "--checkpoint-every", "4000", "--checkpoint-every-s", "0",
+               "--workers", "1", "--threads-per-case", "1", "--quiet"]
+    folder = tmp_path / "grid" / "cases" / "default"  # the one case: nothing varies
+    proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    try:
+        deadline = time.monotonic() + 120
+        while not (list((folder / "checkpoints").glob("ckpt-*.npz"))
+                   and (folder / "progress.json").exists()) and time.monotonic() < deadline:
+            assert proc.poll() is None, proc.stdout.read().decode()
+            time.sleep(0.02)
+        proc.send_signal(signal.SIGTERM)
+        out = proc.communicate(timeout=120)[0].decode()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130, out
+    assert "the same command resumes them" in out
+    stopped = Result.load(folder).summary
+    assert stopped["status"] == "interrupted"
+    assert checkpoint.latest(folder / "checkpoints")["meta"]["steps"] == stopped["steps"]
+    assert not (tmp_path / "grid" / sweep.STOP_FILE).exists()
+    assert sweep.read_table(tmp_path / "grid" / "sweep.csv")[0]["status"] == "unfinished"
+
+    assert subprocess.run(command, capture_output=True, timeout=300).returncode == 0
+    done = Result.load(folder)
+    assert done.summary["status"] == "completed" and done.summary["resumed_from"] is not None
+    reference = Case("default", {**FIXED, "W": 0.5, "p_ext": 0.004})
+    sweep.run_case(reference, tmp_path / "reference", checkpoint_every_steps=4000)
+    expected = Result.load(tmp_path / "reference" / "cases" / "default")
+    for name in expected.series:
+        np.testing.assert_array_equal(done.series[name], expected.series[name], err_msg=name)

@@ -26,7 +26,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         description="Relax the block under P_ext, then push it with the rod up to U = "
         "--u-end; write summary.json, the time series and a plot of F_T/F_N against U. "
         "Values are dimensionless (H = rho = E = 1). Without flags: the paper's Fig. 2(a) "
-        "case at dx = H/10. A parameter flag not given takes the preset's value.")
+        "case at dx = H/10. A parameter flag not given takes the preset's value. SIGTERM or "
+        "Ctrl-C stops the push at its next record, with a checkpoint there (a second one "
+        "stops it at once); --resume continues it.")
     groups = settings.add_run_flags(p)
     groups["how far, and what to record"].add_argument(
         "--vtk-every", type=int, default=None, metavar="N",

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 from . import settings
@@ -112,11 +113,18 @@ def main(args) -> int:
     if every_s is None and args.checkpoint_every is None:
         raise ValueError("--checkpoint-every-s 0 needs --checkpoint-every STEPS (every case "
                          "of a sweep writes checkpoints)")
-    rows = run_sweep(cases, args.out, scheduler=args.scheduler, workers=args.workers,
-                     threads_per_case=args.threads_per_case, retries=args.retries,
-                     checkpoint_every_s=every_s, checkpoint_every_steps=args.checkpoint_every,
-                     progress=not args.quiet, recompute=args.recompute,
-                     retry_failed=args.retry_failed)
+    try:
+        rows = run_sweep(cases, args.out, scheduler=args.scheduler, workers=args.workers,
+                         threads_per_case=args.threads_per_case, retries=args.retries,
+                         checkpoint_every_s=every_s,
+                         checkpoint_every_steps=args.checkpoint_every,
+                         progress=not args.quiet, recompute=args.recompute,
+                         retry_failed=args.retry_failed)
+    except KeyboardInterrupt:
+        print(f"sweep {args.out}: stopped; the running cases stopped at a checkpoint "
+              f"(table {args.out / 'sweep.csv'}); the same command resumes them",
+              file=sys.stderr)
+        return 130
     status = [r["status"] for r in rows]
     print(f"sweep {args.out}: {status.count('completed')} completed, "
           f"{status.count('failed')} failed of {len(rows)}; table {args.out / 'sweep.csv'}")
