@@ -96,6 +96,9 @@ class Simulation:
         self.stopped_by = None  # why the loading stage ended (see _result's "stopped_by")
         self._events_checked = 0  # finished events the stationarity test has seen
         self._events_at_start = 0  # finished events of the checkpoint a resumed run started from
+        #: The events over so far (:class:`skfric.events.Event`), kept up to date while a
+        #: run with ``until_stationary`` loads (the analysis its stop test makes).
+        self.finished_events: tuple[events.Event, ...] = ()
 
     def _time_step(self, resume_dt: float | None) -> float:
         """The step of ``params.numerics`` on this mesh, or ``resume_dt`` where it differs
@@ -341,7 +344,7 @@ class Simulation:
         analysis = events.analyse_series(
             self.recorder.series(), p.geometry.L * p.geometry.W,
             events.default_v_quasi(p.to_dict()), drop)
-        finished = analysis.events[:drops.finished]
+        finished = self.finished_events = analysis.events[:drops.finished]
         if drops.finished > self._events_at_start and events.stationary(finished) is not None:
             return "stationary"
         if sum(e.bulk for e in finished) >= p.until_stationary:

@@ -425,7 +425,9 @@ class _StopFile:
 
 
 class ProgressFile:
-    """Observer that writes the run's ``U`` to ``progress.json`` at most every ``every_s``."""
+    """Observer that writes the run's ``U`` to ``progress.json`` at most every ``every_s``,
+    with the bulk slips so far (``mu_m_bulk``) and their cap (``until_stationary``) where
+    the run has one."""
 
     def __init__(self, folder, every_s: float = 2.0):
         self.path = Path(folder) / "progress.json"
@@ -441,7 +443,10 @@ class ProgressFile:
         loop = sim.loop
         info = {"U": loop.rod_displacement, "u_end": sim.params.u_end, "steps": loop.steps,
                 "ratio": loop.friction_force / sim.f_n, "wall_s": now - self._start,
-                "pid": os.getpid(), "time": time.time()}
+                "pid": os.getpid(), "time": time.time(),
+                "events": len(sim.finished_events),
+                "mu_m_bulk": [e.mu_m for e in sim.finished_events if e.bulk],
+                "until_stationary": sim.params.until_stationary}
         write_atomic(self.path, lambda p: p.write_text(json.dumps(info)))
 
 
@@ -785,7 +790,9 @@ class _SweepBar:
             except (OSError, ValueError):
                 continue
             frac = min(1.0, info["U"] / info["u_end"])
-            running.append(f"{case.name} U={info['U']:.4g}")
+            cap = info.get("until_stationary")
+            bulk = f" bulk {len(info.get('mu_m_bulk', []))}/{cap}" if cap else ""
+            running.append(f"{case.name} U={info['U']:.4g}{bulk}")
             if frac > 0:
                 left_s.append(info["wall_s"] * (1 - frac) / frac)
         walls = [r["wall_s"] for r in rows if r["status"] == "completed" and r["wall_s"]]

@@ -5,12 +5,14 @@ mu_M 0.3631, 0.3666, 0.3665, 0.3657, 0.3668: stationary (by the 0.5 % and no-tre
 only after its sixth event, so a cap of four stops it first.
 """
 
+import json
+
 import numpy as np
 import pytest
 
 from skfric import Simulation
 from skfric.checkpoint import Checkpointer
-from skfric.sweep import _covers
+from skfric.sweep import ProgressFile, _covers
 
 from conftest import small_params
 
@@ -48,6 +50,11 @@ def test_a_cap_stops_a_run_that_is_not_stationary_yet_and_a_resume_goes_on(
     r = capped.run(threads=1, checkpointer=Checkpointer(tmp_path, every_steps=10 ** 9))
     assert r.summary["stopped_by"] == "bulk_cap" and r.summary["n_bulk"] == 4
     assert not r.summary["stationary"]
+    # what a sweep's progress.json shows of a running case: its bulk slips against the cap
+    ProgressFile(tmp_path, every_s=0.0)(capped)
+    shown = json.loads((tmp_path / "progress.json").read_text())
+    assert shown["mu_m_bulk"] == r.summary["mu_m_bulk"] and shown["until_stationary"] == 4
+    assert shown["events"] == r.summary["n_events"]
     resumed = Simulation.resume(tmp_path, PARAMS.replace(until_stationary=10)).run(threads=1)
     assert resumed.summary["stopped_by"] == "stationary"
     for name, data in stationary_run.series.items():
