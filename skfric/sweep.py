@@ -443,10 +443,11 @@ class ProgressFile:
         loop = sim.loop
         info = {"U": loop.rod_displacement, "u_end": sim.params.u_end, "steps": loop.steps,
                 "ratio": loop.friction_force / sim.f_n, "wall_s": now - self._start,
-                "pid": os.getpid(), "time": time.time(),
-                "events": len(sim.finished_events),
-                "mu_m_bulk": [e.mu_m for e in sim.finished_events if e.bulk],
-                "until_stationary": sim.params.until_stationary}
+                "pid": os.getpid(), "time": time.time()}
+        if sim.params.until_stationary is not None:  # only then are the events analysed
+            info.update(events=len(sim.finished_events),
+                        mu_m_bulk=[e.mu_m for e in sim.finished_events if e.bulk],
+                        until_stationary=sim.params.until_stationary)
         write_atomic(self.path, lambda p: p.write_text(json.dumps(info)))
 
 
