@@ -426,24 +426,32 @@ class _StopFile:
 
 class ProgressFile:
     """Observer that writes the run's ``U`` to ``progress.json`` at most every ``every_s``,
-    with the bulk slips so far (``mu_m_bulk``) and their cap (``until_stationary``) where
-    the run has one."""
+    with the time left to ``u_end`` at the rate since its first record in this process
+    (``left_s``, None until U has grown), and the bulk slips so far (``mu_m_bulk``) and
+    their cap (``until_stationary``) where the run has one."""
 
     def __init__(self, folder, every_s: float = 2.0):
         self.path = Path(folder) / "progress.json"
         self.every_s = every_s
         self._last = -math.inf
         self._start = time.monotonic()
+        self._first = None  # (time, U) of the first record: a resumed run starts at its U
 
     def __call__(self, sim) -> None:
         now = time.monotonic()
+        loop = sim.loop
+        if self._first is None:
+            self._first = (now, loop.rod_displacement)
         if now - self._last < self.every_s:
             return
         self._last = now
-        loop = sim.loop
+        t0, u0 = self._first
+        done_u = loop.rod_displacement - u0
+        left_s = ((sim.params.u_end - loop.rod_displacement) * (now - t0) / done_u
+                  if done_u > 0 else None)
         info = {"U": loop.rod_displacement, "u_end": sim.params.u_end, "steps": loop.steps,
                 "ratio": loop.friction_force / sim.f_n, "wall_s": now - self._start,
-                "pid": os.getpid(), "time": time.time()}
+                "left_s": left_s, "pid": os.getpid(), "time": time.time()}
         if sim.params.until_stationary is not None:  # only then are the events analysed
             info.update(events=len(sim.finished_events),
                         mu_m_bulk=[e.mu_m for e in sim.finished_events if e.bulk],
@@ -790,12 +798,11 @@ class _SweepBar:
                                   .read_text())
             except (OSError, ValueError):
                 continue
-            frac = min(1.0, info["U"] / info["u_end"])
             cap = info.get("until_stationary")
             bulk = f" bulk {len(info.get('mu_m_bulk', []))}/{cap}" if cap else ""
             running.append(f"{case.name} U={info['U']:.4g}{bulk}")
-            if frac > 0:
-                left_s.append(info["wall_s"] * (1 - frac) / frac)
+            if info.get("left_s") is not None:
+                left_s.append(info["left_s"])
         walls = [r["wall_s"] for r in rows if r["status"] == "completed" and r["wall_s"]]
         queued = len(status) - done - failed - len(running)
         if left_s or (walls and queued):

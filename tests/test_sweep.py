@@ -171,3 +171,24 @@ def test_a_stopped_sweep_stops_its_running_case_at_a_checkpoint_and_resumes_it(t
     expected = Result.load(tmp_path / "reference" / "cases" / "default")
     for name in expected.series:
         np.testing.assert_array_equal(done.series[name], expected.series[name], err_msg=name)
+
+
+def test_the_time_left_of_a_resumed_case_is_from_its_rate_since_the_resume(tmp_path,
+                                                                          monkeypatch):
+    """Catches a time left taken from ``U / u_end`` over the process's wall time: a case
+    resumed at U = 0.3 of u_end = 0.4 that moves 0.01 in 100 s has 0.09 / 0.01 x 100 s
+    left, not 0.1 / 0.3 x 100 s."""
+    from types import SimpleNamespace
+    clock = [1000.0]
+    monkeypatch.setattr(sweep.time, "monotonic", lambda: clock[0])
+    loop = SimpleNamespace(rod_displacement=0.3, steps=0, friction_force=1.0)
+    sim = SimpleNamespace(loop=loop, f_n=4.0, finished_events=(),
+                          params=SimpleNamespace(u_end=0.4, until_stationary=None))
+    observer = sweep.ProgressFile(tmp_path, every_s=0.0)
+    observer(sim)
+    clock[0] += 100.0
+    loop.rod_displacement = 0.31
+    observer(sim)
+    info = json.loads((tmp_path / "progress.json").read_text())
+    assert info["left_s"] == pytest.approx(900.0) and info["ratio"] == 0.25
+    assert "mu_m_bulk" not in info  # no event analysis without until_stationary

@@ -55,6 +55,7 @@ def test_a_cap_stops_a_run_that_is_not_stationary_yet_and_a_resume_goes_on(
     shown = json.loads((tmp_path / "progress.json").read_text())
     assert shown["mu_m_bulk"] == r.summary["mu_m_bulk"] and shown["until_stationary"] == 4
     assert shown["events"] == r.summary["n_events"]
+    assert shown["left_s"] is None  # one call: no rate yet
     resumed = Simulation.resume(tmp_path, PARAMS.replace(until_stationary=10)).run(threads=1)
     assert resumed.summary["stopped_by"] == "stationary"
     for name, data in stationary_run.series.items():
