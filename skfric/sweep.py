@@ -620,7 +620,7 @@ def run_sweep(cases: Sequence[Case], root, *, scheduler: str | None = None,
               retries: int = 2, checkpoint_every_s: float | None = 60.0,
               checkpoint_every_steps: int | None = None, progress: bool = True,
               recompute: bool = False, retry_failed: bool = False,
-              on_started=None) -> list[dict]:
+              only: Sequence[str] | None = None, on_started=None) -> list[dict]:
     """Run every case still to run on dask and keep ``sweep.csv`` current; return its rows.
 
     Parameters
@@ -653,6 +653,9 @@ def run_sweep(cases: Sequence[Case], root, *, scheduler: str | None = None,
     retry_failed : bool
         Run the failed cases of unchanged settings again (from their last checkpoint, if
         they have one). Failed cases whose settings changed always run again.
+    only : sequence of str or None
+        Names of the cases to run; the others are checked and tabulated but not run
+        (None: all).
     on_started : callable or None
         Called as ``on_started(client)`` once the cases are submitted (tests use it to kill
         a worker).
@@ -661,13 +664,18 @@ def run_sweep(cases: Sequence[Case], root, *, scheduler: str | None = None,
     ------
     ValueError
         Before any work, for invalid sweep settings (``retries < 0``, ``workers < 1``,
-        duplicate case names) or an invalid case.
+        duplicate case names, a name in ``only`` that is not a case's) or an invalid case.
     StaleCasesError
         Before any work, when case folders hold runs of other settings (see
         :func:`case_state`) and ``recompute`` is false.
     """
     retries = count("retries", retries, 0)
     workers = count("workers", workers, 1, none=True)
+    names = [c.name for c in cases]
+    unknown = sorted(set(only or ()) - set(names))
+    if unknown:
+        raise ValueError(f"only: {', '.join(unknown)} not among this sweep's cases "
+                         f"({', '.join(names)})")
     from .checkpoint import Checkpointer
     from .optional import require
     # before any work: a sweep without the [sweep] extra stops with the install command
@@ -684,10 +692,12 @@ def run_sweep(cases: Sequence[Case], root, *, scheduler: str | None = None,
         {"cases": [dataclasses.asdict(c) for c in cases]}, indent=2) + "\n"))
     rows = collect(root, cases, params)
     write_table(root, rows)
-    todo = [c for c, r in zip(cases, rows) if r["status"] not in FINISHED]
+    todo = [c for c, r in zip(cases, rows) if r["status"] not in FINISHED
+            and (only is None or c.name in only)]
     if not todo:
         if progress:
-            print(f"sweep {root}: all {len(cases)} cases are finished; nothing to run")
+            asked = "all" if only is None else f"the {len(set(only))} asked of the"
+            print(f"sweep {root}: {asked} {len(cases)} cases are finished; nothing to run")
         return rows
     for case in todo:  # so that a case whose worker dies at once still has its settings
         write_case_record(root / "cases" / case.name, case, params[case.name])

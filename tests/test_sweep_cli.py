@@ -278,3 +278,18 @@ def test_sweep_progress_off_a_terminal_is_plain_lines(tmp_path, capsys):
     err = capsys.readouterr().err
     lines = [line for line in err.splitlines() if line.startswith("sweep cases: ")]
     assert "\r" not in err and lines and lines[-1].startswith("sweep cases: 1/1")
+
+
+def test_only_runs_the_named_cases_and_tabulates_the_others(tmp_path, capsys):
+    """Catches --only renaming the cases or dropping the others from the table (a campaign
+    that runs one case first must keep its family's table whole)."""
+    out = tmp_path / "sweep"
+    grid = ["--W", "0.5", "0.6"]
+    assert _sweep(out, *TINY, *grid, "--only", "W0.6") == 0
+    rows = {r["case"]: r["status"] for r in sweep.read_table(out / "sweep.csv")}
+    assert rows == {"W0.5": "pending", "W0.6": "completed"}
+    assert not (out / "cases" / "W0.5" / "summary.json").exists()
+    capsys.readouterr()
+    assert _sweep(out, *TINY, *grid, "--only", "W0.7") == 2
+    err = capsys.readouterr().err
+    assert "only: W0.7 not among this sweep's cases (W0.5, W0.6)" in err

@@ -58,6 +58,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                      help="run the cases sorted by these swept settings, e.g. --order p_ext: "
                           "every shape at the lowest pressure first (default: the order of "
                           "the grid); the case folders keep their names")
+    run.add_argument("--only", nargs="+", default=None, metavar="CASE",
+                     help="run only these cases of the grid (by folder name, e.g. "
+                          "W4_P0.012); the others stay as they are and are tabulated")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     return p
 
@@ -119,7 +122,7 @@ def main(args) -> int:
                          checkpoint_every_s=every_s,
                          checkpoint_every_steps=args.checkpoint_every,
                          progress=not args.quiet, recompute=args.recompute,
-                         retry_failed=args.retry_failed)
+                         retry_failed=args.retry_failed, only=args.only)
     except KeyboardInterrupt:
         print(f"sweep {args.out}: stopped; the running cases stopped at a checkpoint "
               f"(table {args.out / 'sweep.csv'}); the same command resumes them",
