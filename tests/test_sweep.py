@@ -192,3 +192,23 @@ def test_the_time_left_of_a_resumed_case_is_from_its_rate_since_the_resume(tmp_p
     info = json.loads((tmp_path / "progress.json").read_text())
     assert info["left_s"] == pytest.approx(900.0) and info["ratio"] == 0.25
     assert "mu_m_bulk" not in info  # no event analysis without until_stationary
+
+
+def test_a_case_run_to_its_first_event_goes_on_when_asked_for_more(tmp_path):
+    """What ``--only CASE --stop-after-events 1`` leaves is resumed by the sweep that asks
+    for more events (the setting does not change the key), and ends as a run asked for the
+    two events from the start did, bit for bit."""
+    import numpy as np
+
+    from skfric.results import Result
+    base = {"L": 1.0, "W": 1.0, "dx": 0.25, "rod_side": 0.25, "u_end": 0.05}
+    first = sweep.run_case(Case("c", {**base, "stop_after_events": 1}), tmp_path / "a")
+    assert first["status"] == "completed" and first["n_events"] == 1
+    more = Case("c", {**base, "stop_after_events": 2})
+    assert sweep.case_state(more, tmp_path / "a").status == "unfinished"
+    again = sweep.run_case(more, tmp_path / "a")
+    assert again["status"] == "completed" and again["n_events"] == 2 and again["resumed"]
+    sweep.run_case(more, tmp_path / "b")
+    a, b = (Result.load(tmp_path / r / "cases" / "c") for r in ("a", "b"))
+    for name in b.series:
+        np.testing.assert_array_equal(a.series[name], b.series[name], err_msg=name)
