@@ -444,6 +444,45 @@ def fig4(results, path, formats=FORMATS):
     return _save(fig, path, formats)
 
 
+# ------------------------------------------------------------------- the bulk cycles
+def bulk_cycles(summary: dict) -> tuple[np.ndarray, np.ndarray]:
+    """``(mu_M, stationary)`` of every bulk slip of a run, in order, from its summary's
+    events: ``stationary`` marks the slips its stationary means are over."""
+    averaged = set(summary.get("stationary_cycles") or ())
+    bulk = [e for e in summary.get("events", []) if e["bulk"]]
+    return (np.array([e["mu_m"] for e in bulk], dtype=float),
+            np.array([e["cycle"] in averaged for e in bulk], dtype=bool))
+
+
+def fig_cycles(results, path, formats=FORMATS):
+    """``mu_M`` of every bulk slip against its number, one panel per ``P_ext/E`` and one
+    line per shape: whether (and where) each run's cycles became stationary. Filled: the
+    slips the stationary means are over."""
+    points = _points(results)
+    pressures = sorted({round(p.p_ext / _E(p), 12) for p in points})
+    if not pressures:
+        return []
+    shapes = sorted({(round(p.L / p.H, 9), round(p.W / p.H, 9)) for p in points})
+    fig, axes = plt.subplots(1, len(pressures), figsize=(2.6 * len(pressures) + 1.6, 3.2),
+                             sharey=True, squeeze=False, constrained_layout=True)
+    legend = {}  # one entry per shape, in the colours of every panel
+    for ax, pe in zip(axes[0], pressures):
+        for p in (q for q in points if _close(q.p_ext / _E(q), pe)):
+            k = shapes.index((round(p.L / p.H, 9), round(p.W / p.H, 9)))
+            mu, averaged = bulk_cycles(p.result.summary)
+            n = np.arange(1, mu.size + 1)
+            color, marker = f"C{k % 10}", _MARKERS[k % len(_MARKERS)]
+            line, = ax.plot(n, mu, "-" + marker, color=color, lw=0.7, ms=4, mfc="none")
+            ax.plot(n[averaged], mu[averaged], marker, color=color, ms=4)
+            legend.setdefault(k, (line, rf"$L/H={shapes[k][0]:g}$, $W/H={shapes[k][1]:g}$"))
+        ax.set_title(rf"$P_\mathrm{{ext}}/E = {pe:g}$", fontsize=9)
+        ax.set_xlabel("bulk slip")
+    axes[0][0].set_ylabel(r"$\mu_\mathrm{M}$ (filled: stationary)")
+    handles, labels = zip(*(legend[k] for k in sorted(legend)))
+    fig.legend(handles, labels, loc="outside right center", fontsize=7)
+    return _save(fig, path, formats)
+
+
 # ---------------------------------------------------------------------------- maps
 def snapshots(result: Result) -> dict:
     """The interface snapshots of a run: ``U`` (n_snap,), fields (n_snap, n_bottom), ``x``,
@@ -646,6 +685,6 @@ def fig_s3(results, path, formats=FORMATS, alpha_a: float = ALPHA_A,
 
 
 __all__ = ["plot_ratio", "fig2a", "fig2b", "fig2c", "fig3a", "fig3b", "fig3c", "fig3d", "fig4",
-           "fig5", "fig_s12", "fig_s3", "run_point", "kept_point", "KeptRun", "RunPoint",
+           "fig5", "fig_s12", "fig_s3", "fig_cycles", "bulk_cycles", "run_point", "kept_point", "KeptRun", "RunPoint",
            "model_params", "snapshots", "pick_snapshots", "fit_alpha_2013", "FORMATS",
            "ALPHA_A", "ALPHA_B", "ALPHA_2013"]

@@ -15,7 +15,7 @@ from test_events import stick_slip_result
 
 PER_RUN_WITH_SNAPSHOTS = ("fig2a", "fig3b", "fig3a", "fig5", "figS12")
 PER_RUN = ("fig2a", "fig3b")
-COLLECTIVE = ("fig2b", "fig2c", "fig3c", "fig3d", "fig4", "figS3")
+COLLECTIVE = ("fig2b", "fig2c", "fig3c", "fig3d", "fig4", "figS3", "cycles")
 
 
 @pytest.fixture(scope="module")
@@ -196,3 +196,20 @@ def test_the_2013_alpha_fitted_to_the_w1_runs_is_the_one_that_made_them(stored):
     assert fit.alpha == pytest.approx(0.03, rel=1e-5)
     assert fit.residuals.size == 4
     assert figures.fit_alpha_2013(made[:1]) is None
+
+
+def test_bulk_cycles_are_the_bulk_slips_in_order_with_the_stationary_ones_marked(stored):
+    """The data of the ``cycles`` figure: arrested events left out, and the slips marked
+    stationary exactly those the stationary means are over."""
+    summary = {"events": [{"bulk": True, "cycle": 0, "mu_m": 0.30},
+                          {"bulk": False, "cycle": 1, "mu_m": 0.20},
+                          {"bulk": True, "cycle": 2, "mu_m": 0.33},
+                          {"bulk": True, "cycle": 3, "mu_m": 0.34}],
+               "stationary_cycles": [2, 3]}
+    mu, averaged = figures.bulk_cycles(summary)
+    np.testing.assert_array_equal(mu, [0.30, 0.33, 0.34])
+    np.testing.assert_array_equal(averaged, [False, True, True])
+    _, r = stored
+    mu, averaged = figures.bulk_cycles(r.summary)
+    assert list(mu) == r.summary["mu_m_bulk"]
+    assert averaged.sum() == len(r.summary["stationary_cycles"])

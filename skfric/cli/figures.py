@@ -10,7 +10,8 @@ recursively for ``summary.json``). Written to ``--out``:
   ``figS12_<run>`` (``L = W``): the slip, ``sigma_fric/p`` and ``p`` maps at ``U_3``;
 * over all runs of one physics family (same material, law, ``V_rod``, ``dx``): ``fig2b``,
   ``fig3c``, ``figS3`` (runs with ``W/H = 1``), ``fig2c``, ``fig3d`` (``L/H = 1``), ``fig4``
-  (all); with several families, ``_f<k>`` is appended;
+  and ``cycles`` (``mu_M`` of every bulk slip, one panel per pressure; all); with several
+  families, ``_f<k>`` is appended;
 * with ``--pyvista``: ``map_<run>_<field>.png`` (off-screen pyvista) and, with ``--animate``,
   ``anim_<run>.gif`` (runs with at least two snapshots);
 * a folder with ``summary.json`` but no ``timeseries.npz`` (a campaign's kept case,
@@ -314,8 +315,8 @@ def _alpha_2013(points, asked, log) -> dict:
 
 def _family_figures(points, out: Path, formats, alpha_a: float,
                     alpha_b: float, alpha_2013: float) -> list[Path]:
-    """Figs. 2(b,c), 3(c,d), 4 and S3 over the runs of each physics family (``_f<k>``
-    appended when there are several)."""
+    """Figs. 2(b,c), 3(c,d), 4, S3 and the bulk cycles over the runs of each physics family
+    (``_f<k>`` appended when there are several)."""
     families = []  # by equality: a family may hold lists, which cannot be hashed
     for p in points:
         if p.family not in families:
@@ -329,6 +330,7 @@ def _family_figures(points, out: Path, formats, alpha_a: float,
         files += F.fig3c(sel, out / f"fig3c{sfx}", formats, alpha=alpha_a)
         files += F.fig3d(sel, out / f"fig3d{sfx}", formats, alpha=alpha_b)
         files += F.fig4(sel, out / f"fig4{sfx}", formats)
+        files += F.fig_cycles(sel, out / f"cycles{sfx}", formats)
         files += F.fig_s3(sel, out / f"figS3{sfx}", formats, alpha_a=alpha_a,
                           alpha_2013=alpha_2013)
     return files
