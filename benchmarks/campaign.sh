@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
 # The reproduction campaign's sweeps (docs: Reproducing the paper, "The campaign").
 #
-#   benchmarks/campaign.sh FAMILY [RUNS]
+#   benchmarks/campaign.sh FAMILY [RUNS [SWEEP FLAGS...]]
 #
-# runs the sweep of FAMILY into RUNS/FAMILY (default RUNS: ~/skfric-runs/campaign). Every
+# runs the sweep of FAMILY into RUNS/FAMILY (default RUNS: ~/skfric-runs/campaign); flags
+# after RUNS go to skfric sweep (--workers 1, --only W2_P0.008 to run one case first). Every
 # case: preset iwashita2023-corrected (the default), the frictionless static relaxation,
 # then the push until the bulk cycles are stationary or 8 bulk events are over.
 #
