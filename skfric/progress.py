@@ -38,15 +38,19 @@ class Progress:
     time_left : bool
         Show the time left, extrapolated from the progress so far (off for a caller that
         puts a better estimate into the status text).
+    start : float
+        The value the stage starts from in this process (a resumed run's ``U``): the time
+        left is extrapolated from the rate since then, not from the whole value.
     """
 
     def __init__(self, desc: str, total: float | None = None, enabled: bool = True,
-                 every_s: float = 5.0, stream=None, time_left: bool = True):
+                 every_s: float = 5.0, stream=None, time_left: bool = True,
+                 start: float = 0.0):
         self.desc, self.total, self.every_s = desc, total, every_s
-        self.time_left = time_left
+        self.time_left, self.start = time_left, float(start)
         self.stream = sys.stderr if stream is None else stream
         self.enabled = enabled
-        self.value = 0.0
+        self.value = self.start
         self.status = ""
         self._start = time.monotonic()
         self._last_line = -math.inf
@@ -56,8 +60,9 @@ class Progress:
             # tqdm puts ", " before the postfix
             fmt = ("{desc}: {bar}| [{elapsed}" + ("<{remaining}" if time_left else "")
                    + "{postfix}]" if total is not None else "{desc} [{elapsed}{postfix}]")
+            # tqdm takes the rate from the progress since ``initial``
             self._bar = tqdm(total=total, desc=desc, bar_format=fmt, file=self.stream,
-                             dynamic_ncols=True)
+                             dynamic_ncols=True, initial=self.start)
 
     def update(self, value: float, status: str = "") -> None:
         """Set the progress to ``value`` (absolute, not an increment) and the status text."""
@@ -93,8 +98,8 @@ class Progress:
         self._last_line = now
         elapsed = now - self._start
         line = f"{self.desc}: {self._text()} [{_clock(elapsed)}"
-        if self.time_left and self.total and 0 < self.value < self.total:
-            left = elapsed * (self.total - self.value) / self.value
+        if self.time_left and self.total and self.start < self.value < self.total:
+            left = elapsed * (self.total - self.value) / (self.value - self.start)
             line += f", about {_clock(left)} left"
         print(line + "]", file=self.stream, flush=True)
 

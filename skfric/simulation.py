@@ -281,7 +281,7 @@ class Simulation:
             self._events_checked = max(drops.finished - 1, 0)
         # a checkpoint is written after the snapshots due at its record were taken
         pending = sorted(u for u in p.snapshot_u if fresh or u > loop.rod_displacement)
-        bar = Progress("U", total=p.u_end, enabled=progress)
+        bar = Progress("U", total=p.u_end, enabled=progress, start=loop.rod_displacement)
         bar.update(loop.rod_displacement)
         try:
             with stop_at_next_record() as request:

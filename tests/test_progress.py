@@ -1,0 +1,28 @@
+"""The progress line of a long stage: its time left is extrapolated from this process's rate."""
+
+import io
+
+from skfric import progress
+
+
+def _line(monkeypatch, start, value, elapsed_s, total=1.0):
+    clock = iter([100.0, 100.0 + elapsed_s])
+    monkeypatch.setattr(progress.time, "monotonic", lambda: next(clock))
+    out = io.StringIO()
+    bar = progress.Progress("U", total=total, stream=out, every_s=0.0, start=start)
+    bar.update(value)
+    return out.getvalue().strip()
+
+
+def test_a_fresh_stage_extrapolates_from_zero(monkeypatch):
+    # a quarter of the way in 60 s: three quarters are 180 s more
+    assert _line(monkeypatch, 0.0, 0.25, 60.0) == "U: 0.25/1 [01:00, about 03:00 left]"
+
+
+def test_a_resumed_stage_extrapolates_from_where_it_started(monkeypatch):
+    # resumed at 0.8, at 0.85 after 60 s: the 0.15 left take 180 s, not 60 x 0.15 / 0.85
+    assert _line(monkeypatch, 0.8, 0.85, 60.0) == "U: 0.85/1 [01:00, about 03:00 left]"
+
+
+def test_no_time_left_before_the_stage_has_moved(monkeypatch):
+    assert _line(monkeypatch, 0.8, 0.8, 60.0) == "U: 0.8/1 [01:00]"
