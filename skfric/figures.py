@@ -246,7 +246,7 @@ def fig2a(result: Result, path, formats=FORMATS, analysis=None, title: str | Non
     a = analysis or ev.analyse(result)
     s = result.series
     H = result.summary["params"]["geometry"]["H"]
-    fig, ax = plt.subplots(figsize=(6, 3.6), constrained_layout=True)
+    fig, ax = plt.subplots(figsize=(7.5, 3.6), constrained_layout=True)
     ax.plot(s["U"] / H, s["ratio"], lw=1.0, color="k", label=r"$F_\mathrm{T}/F_\mathrm{N}$")
     for bulk in (True, False):
         sel = [e for e in a.events if e.bulk == bulk]
@@ -270,7 +270,8 @@ def fig2a(result: Result, path, formats=FORMATS, analysis=None, title: str | Non
     ax.set_ylim(bottom=0)
     if title:
         ax.set_title(title, fontsize=9)
-    ax.legend(fontsize=7, loc="lower right")
+    # outside the axes: inside, it covers the last cycle and its U_1..U_4 marks
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
     return _save(fig, path, formats)
 
 
