@@ -687,5 +687,5 @@ def fig_s3(results, path, formats=FORMATS, alpha_a: float = ALPHA_A,
 
 __all__ = ["plot_ratio", "fig2a", "fig2b", "fig2c", "fig3a", "fig3b", "fig3c", "fig3d", "fig4",
            "fig5", "fig_s12", "fig_s3", "fig_cycles", "bulk_cycles", "run_point", "kept_point",
-           "KeptRun", "RunPoint", "model_params", "snapshots", "pick_snapshots", "fit_alpha_2013", "FORMATS",
-           "ALPHA_A", "ALPHA_B", "ALPHA_2013"]
+           "KeptRun", "RunPoint", "model_params", "snapshots", "pick_snapshots",
+           "fit_alpha_2013", "FORMATS", "ALPHA_A", "ALPHA_B", "ALPHA_2013"]

@@ -52,7 +52,7 @@ class Progress:
         self.enabled = enabled
         self.value = self.start
         self.status = ""
-        self._start = time.monotonic()
+        self._t0 = time.monotonic()  # when this process began the stage
         self._last_line = -math.inf
         self._bar = None
         if enabled and _is_terminal(self.stream):
@@ -96,7 +96,7 @@ class Progress:
 
     def _write_line(self, now: float) -> None:
         self._last_line = now
-        elapsed = now - self._start
+        elapsed = now - self._t0
         line = f"{self.desc}: {self._text()} [{_clock(elapsed)}"
         if self.time_left and self.total and self.start < self.value < self.total:
             left = elapsed * (self.total - self.value) / (self.value - self.start)
