@@ -87,18 +87,20 @@ class Progress:
             self._bar.close()
             self._bar = None
         else:
-            self._write_line(time.monotonic())
+            self._write_line(time.monotonic(), final=True)
         self.enabled = False
 
     def _text(self) -> str:
         total = "" if self.total is None else f"/{self.total:.4g}"
         return f"{self.value:.6g}{total}" + (f", {self.status}" if self.status else "")
 
-    def _write_line(self, now: float) -> None:
+    def _write_line(self, now: float, final: bool = False) -> None:
         self._last_line = now
         elapsed = now - self._t0
         line = f"{self.desc}: {self._text()} [{_clock(elapsed)}"
-        if self.time_left and self.total and self.start < self.value < self.total:
+        # a stage that ended before its total (a run stopped by its events) has none left
+        if (self.time_left and not final and self.total
+                and self.start < self.value < self.total):
             left = elapsed * (self.total - self.value) / (self.value - self.start)
             line += f", about {_clock(left)} left"
         print(line + "]", file=self.stream, flush=True)

@@ -309,7 +309,7 @@ class Simulation:
                         observer(self)
                     if checkpointer is not None:
                         checkpointer(self)
-                    bar.update(loop.rod_displacement, f"F_T/F_N={row[COLUMN['ratio']]:.4f}")
+                    bar.update(loop.rod_displacement, self._status(row))
                     if request.by is None and should_stop is not None and should_stop():
                         request.by = "request"
                     if request.by is not None:  # at a record: the checkpoint resumes exactly
@@ -319,6 +319,8 @@ class Simulation:
                                                f"{loop.rod_displacement:.6g}")
                 if self.stopped_by is None:
                     self.stopped_by = "u_end"
+                elif rec.rows:  # the last event, counted by the test that stopped the run
+                    bar.update(loop.rod_displacement, self._status(rec.rows[-1]))
                 if checkpointer is not None:
                     checkpointer.write(self)
         except KeyboardInterrupt:  # a second Ctrl-C or SIGTERM: keep the record
@@ -326,6 +328,15 @@ class Simulation:
         finally:
             bar.close()
         return "completed", ""
+
+    def _status(self, row) -> str:
+        """The progress bar's text at a record: ``F_T/F_N``, and with ``until_stationary`` the
+        bulk slips so far against the cap."""
+        text = f"F_T/F_N={row[COLUMN['ratio']]:.4f}"
+        if self.params.until_stationary is not None:  # the events are analysed then only
+            n_bulk = sum(e.bulk for e in self.finished_events)
+            text += f", bulk {n_bulk}/{self.params.until_stationary}"
+        return text
 
     def _stop(self, drops: DropTracker, drop: float) -> str | None:
         """Why the loading stage ends before ``u_end`` now, None while it goes on:

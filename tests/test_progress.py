@@ -26,3 +26,16 @@ def test_a_resumed_stage_extrapolates_from_where_it_started(monkeypatch):
 
 def test_no_time_left_before_the_stage_has_moved(monkeypatch):
     assert _line(monkeypatch, 0.8, 0.8, 60.0) == "U: 0.8/1 [01:00]"
+
+
+def test_the_last_line_of_a_stage_that_ended_early_has_no_time_left(monkeypatch):
+    """A run stopped by its events before its total: the closing line is a record of
+    where it ended, not an estimate of a time that will not be spent."""
+    clock = iter([100.0, 160.0, 160.0])
+    monkeypatch.setattr(progress.time, "monotonic", lambda: next(clock))
+    out = io.StringIO()
+    bar = progress.Progress("U", total=1.0, stream=out, every_s=0.0)
+    bar.update(0.25)
+    bar.close()
+    assert out.getvalue().splitlines() == ["U: 0.25/1 [01:00, about 03:00 left]",
+                                           "U: 0.25/1 [01:00]"]

@@ -194,6 +194,40 @@ def test_the_time_left_of_a_resumed_case_is_from_its_rate_since_the_resume(tmp_p
     assert "mu_m_bulk" not in info  # no event analysis without until_stationary
 
 
+def test_the_time_left_of_a_capped_case_is_to_its_expected_last_bulk_slip(tmp_path,
+                                                                          monkeypatch):
+    """Catches a time left to ``u_end`` for a run that the cap of bulk slips ends far
+    earlier (a campaign case: cap 8, ``u_end`` 0.4, cycles of 0.03): bulk peaks at 0.04,
+    0.07, 0.10 give a cycle of 0.03 and the eighth slip at 0.10 + 5 x 0.03 = 0.25, so at
+    0.01 in U per 100 s, at U = 0.12, (0.25 - 0.12) / 0.01 x 100 s = 1300 s are left."""
+    from types import SimpleNamespace
+    clock = [1000.0]
+    monkeypatch.setattr(sweep.time, "monotonic", lambda: clock[0])
+    peaks = [SimpleNamespace(U_peak=u, bulk=True, mu_m=0.2) for u in (0.04, 0.07, 0.10)]
+    arrested = SimpleNamespace(U_peak=0.085, bulk=False, mu_m=0.19)
+    loop = SimpleNamespace(rod_displacement=0.11, steps=0, friction_force=1.0)
+    sim = SimpleNamespace(loop=loop, f_n=4.0, finished_events=(*peaks[:2], arrested, peaks[2]),
+                          params=SimpleNamespace(u_end=0.4, until_stationary=8))
+    observer = sweep.ProgressFile(tmp_path, every_s=0.0)
+    observer(sim)
+    clock[0] += 100.0
+    loop.rod_displacement = 0.12
+    observer(sim)
+    info = json.loads((tmp_path / "progress.json").read_text())
+    assert info["left_to"] == "bulk_cap" and info["U_left_to"] == pytest.approx(0.25)
+    assert info["left_s"] == pytest.approx(1300.0)
+    # where the cap's slip would come after u_end, the time left is to u_end
+    sim.params.u_end = 0.2
+    clock[0] += 100.0
+    loop.rod_displacement = 0.13
+    observer(sim)
+    info = json.loads((tmp_path / "progress.json").read_text())
+    assert info["left_to"] == "u_end" and info["left_s"] == pytest.approx(0.07 / 0.02 * 200)
+    # one bulk slip: its U stands for the cycle; none: no estimate of the cap
+    assert sweep.expected_u_of_cap([0.05], 4) == pytest.approx(0.2)
+    assert sweep.expected_u_of_cap([], 4) is None
+
+
 def test_a_case_run_to_its_first_event_goes_on_when_asked_for_more(tmp_path):
     """What ``--only CASE --stop-after-events 1`` leaves is resumed by the sweep that asks
     for more events (the setting does not change the key), and ends as a run asked for the

@@ -44,12 +44,16 @@ def test_the_run_stops_once_the_bulk_cycles_are_stationary(stationary_run):
 
 
 def test_a_cap_stops_a_run_that_is_not_stationary_yet_and_a_resume_goes_on(
-        tmp_path, stationary_run):
+        tmp_path, stationary_run, capsys):
     """The capped run, resumed with a larger cap, is the uncapped run bit for bit."""
     capped = Simulation(PARAMS.replace(until_stationary=4))
-    r = capped.run(threads=1, checkpointer=Checkpointer(tmp_path, every_steps=10 ** 9))
+    r = capped.run(threads=1, progress=True,
+                   checkpointer=Checkpointer(tmp_path, every_steps=10 ** 9))
     assert r.summary["stopped_by"] == "bulk_cap" and r.summary["n_bulk"] == 4
     assert not r.summary["stationary"]
+    # the progress line's last state counts the slip that stopped the run
+    last = [line for line in capsys.readouterr().err.splitlines() if line.startswith("U:")][-1]
+    assert "bulk 4/4" in last, last
     # what a sweep's progress.json shows of a running case: its bulk slips against the cap
     ProgressFile(tmp_path, every_s=0.0)(capped)
     shown = json.loads((tmp_path / "progress.json").read_text())
