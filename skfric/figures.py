@@ -229,6 +229,11 @@ def _E(point) -> float:
 
 
 # ---------------------------------------------------------------------------- Fig. 2
+def _legend_outside(ax, fontsize: float = 7) -> None:
+    """The axes' legend to their right, where it covers no point or line."""
+    ax.legend(fontsize=fontsize, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
+
+
 def fig2a(result: Result, path, formats=FORMATS, analysis=None, title: str | None = None):
     """Fig. 2(a): ``F_T/F_N`` against ``U/H`` with the stationary ``mu_M`` (red line), the peak
     of each event (red dots: bulk filled, arrested open), ``mu_S`` (dotted) and ``mu_K``
@@ -271,7 +276,7 @@ def fig2a(result: Result, path, formats=FORMATS, analysis=None, title: str | Non
     if title:
         ax.set_title(title, fontsize=9)
     # outside the axes: inside, it covers the last cycle and its U_1..U_4 marks
-    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
+    _legend_outside(ax)
     return _save(fig, path, formats)
 
 
@@ -325,7 +330,7 @@ def _mu_vs_p(points, fixed, vary, theory, alpha, path, formats, quantity, ylabel
     groups = _series_by(points, fixed, 1.0, vary)
     if not groups:
         return []
-    fig, ax = plt.subplots(figsize=(5, 3.8), constrained_layout=True)
+    fig, ax = plt.subplots(figsize=(6.6, 3.8), constrained_layout=True)
     grid = _p_grid([p for g in groups.values() for p in g])
     for k, (size, pts) in enumerate(groups.items()):
         color = f"C{k}"
@@ -342,7 +347,7 @@ def _mu_vs_p(points, fixed, vary, theory, alpha, path, formats, quantity, ylabel
     ax.set_xlabel(r"$P_\mathrm{ext}/E$")
     ax.set_ylabel(ylabel)
     ax.set_title(title, fontsize=9)
-    ax.legend(fontsize=7)
+    _legend_outside(ax)
     return _save(fig, path, formats)
 
 
@@ -420,7 +425,7 @@ def fig4(results, path, formats=FORMATS):
     points = [p for p in _points(results) if p.area_c is not None]
     if not points:
         return []
-    fig, ax = plt.subplots(figsize=(4.6, 3.8), constrained_layout=True)
+    fig, ax = plt.subplots(figsize=(6.4, 3.8), constrained_layout=True)
     shapes = sorted({(round(p.L / p.H, 9), round(p.W / p.H, 9)) for p in points})
     for k, (L, W) in enumerate(shapes):
         sel = [p for p in points if _close(p.L / p.H, L) and _close(p.W / p.H, W)]
@@ -441,7 +446,7 @@ def fig4(results, path, formats=FORMATS):
     ax.set_xlim(0, 1)
     ax.set_xlabel(r"$A_\mathrm{c}/A_0$")
     ax.set_ylabel(r"$\mu_\mathrm{M}$")
-    ax.legend(fontsize=6)
+    _legend_outside(ax, fontsize=6)
     return _save(fig, path, formats)
 
 
@@ -664,7 +669,7 @@ def fig_s3(results, path, formats=FORMATS, alpha_a: float = ALPHA_A,
     groups = _series_by(points, "W", 1.0, "L")
     if not groups:
         return []
-    fig, ax = plt.subplots(figsize=(5, 3.8), constrained_layout=True)
+    fig, ax = plt.subplots(figsize=(6.6, 3.8), constrained_layout=True)
     grid = _p_grid([p for g in groups.values() for p in g])
     for k, (size, pts) in enumerate(groups.items()):
         color = f"C{k}"
@@ -681,7 +686,7 @@ def fig_s3(results, path, formats=FORMATS, alpha_a: float = ALPHA_A,
     ax.set_ylabel(r"$\mu_\mathrm{M}$")
     ax.set_title(rf"solid: 2013 model, $\alpha = {alpha_2013:.3g}$; dash-dot: large-$L$ model, "
                  rf"$\alpha_\mathrm{{A}} = {alpha_a:g}$", fontsize=8)
-    ax.legend(fontsize=7)
+    _legend_outside(ax)
     return _save(fig, path, formats)
 
 
