@@ -476,21 +476,20 @@ class ProgressFile:
         self._last = now
         t0, u0 = self._first
         u, cap = loop.rod_displacement, sim.params.until_stationary
-        target, left_to = sim.params.u_end, "u_end"
-        if cap is not None:
-            u_cap = expected_u_of_cap([e.U_peak for e in sim.finished_events if e.bulk], cap)
+        target, left_to, slips = sim.params.u_end, "u_end", {}
+        if cap is not None:  # only then are the events analysed
+            bulk = [e for e in sim.finished_events if e.bulk]
+            u_cap = expected_u_of_cap([e.U_peak for e in bulk], cap)
             if u_cap is not None and u < u_cap < target:
                 target, left_to = u_cap, "bulk_cap"
+            slips = {"events": len(sim.finished_events), "mu_m_bulk": [e.mu_m for e in bulk],
+                     "until_stationary": cap}
         done_u = u - u0
         left_s = (target - u) * (now - t0) / done_u if done_u > 0 else None
         info = {"U": u, "u_end": sim.params.u_end, "steps": loop.steps,
                 "ratio": loop.friction_force / sim.f_n, "wall_s": now - self._start,
                 "left_s": left_s, "left_to": left_to, "U_left_to": target,
-                "pid": os.getpid(), "time": time.time()}
-        if cap is not None:  # only then are the events analysed
-            info.update(events=len(sim.finished_events),
-                        mu_m_bulk=[e.mu_m for e in sim.finished_events if e.bulk],
-                        until_stationary=sim.params.until_stationary)
+                "pid": os.getpid(), "time": time.time(), **slips}
         write_atomic(self.path, lambda p: p.write_text(json.dumps(info)))
 
 

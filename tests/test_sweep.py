@@ -4,6 +4,8 @@ import json
 import os
 import signal
 import time
+from pathlib import Path
+from types import SimpleNamespace
 
 import pytest
 
@@ -173,23 +175,31 @@ def test_a_stopped_sweep_stops_its_running_case_at_a_checkpoint_and_resumes_it(t
         np.testing.assert_array_equal(done.series[name], expected.series[name], err_msg=name)
 
 
+def _stub_run(u, u_end, until_stationary, finished_events):
+    """What :class:`sweep.ProgressFile` reads of a running simulation, at ``U = u``."""
+    loop = SimpleNamespace(rod_displacement=u, steps=0, friction_force=1.0)
+    return SimpleNamespace(loop=loop, f_n=4.0, finished_events=finished_events,
+                           params=SimpleNamespace(u_end=u_end, until_stationary=until_stationary))
+
+
+def _progress_after(folder, monkeypatch, sim, u_later, seconds=100.0):
+    """``progress.json`` once the run has moved from its ``U`` to ``u_later`` in ``seconds``."""
+    clock = [1000.0]
+    monkeypatch.setattr(sweep.time, "monotonic", lambda: clock[0])
+    observer = sweep.ProgressFile(folder, every_s=0.0)
+    observer(sim)
+    clock[0] += seconds
+    sim.loop.rod_displacement = u_later
+    observer(sim)
+    return json.loads((Path(folder) / "progress.json").read_text())
+
+
 def test_the_time_left_of_a_resumed_case_is_from_its_rate_since_the_resume(tmp_path,
                                                                           monkeypatch):
     """Catches a time left taken from ``U / u_end`` over the process's wall time: a case
     resumed at U = 0.3 of u_end = 0.4 that moves 0.01 in 100 s has 0.09 / 0.01 x 100 s
     left, not 0.1 / 0.3 x 100 s."""
-    from types import SimpleNamespace
-    clock = [1000.0]
-    monkeypatch.setattr(sweep.time, "monotonic", lambda: clock[0])
-    loop = SimpleNamespace(rod_displacement=0.3, steps=0, friction_force=1.0)
-    sim = SimpleNamespace(loop=loop, f_n=4.0, finished_events=(),
-                          params=SimpleNamespace(u_end=0.4, until_stationary=None))
-    observer = sweep.ProgressFile(tmp_path, every_s=0.0)
-    observer(sim)
-    clock[0] += 100.0
-    loop.rod_displacement = 0.31
-    observer(sim)
-    info = json.loads((tmp_path / "progress.json").read_text())
+    info = _progress_after(tmp_path, monkeypatch, _stub_run(0.3, 0.4, None, ()), 0.31)
     assert info["left_s"] == pytest.approx(900.0) and info["ratio"] == 0.25
     assert "mu_m_bulk" not in info  # no event analysis without until_stationary
 
@@ -200,29 +210,15 @@ def test_the_time_left_of_a_capped_case_is_to_its_expected_last_bulk_slip(tmp_pa
     earlier (a campaign case: cap 8, ``u_end`` 0.4, cycles of 0.03): bulk peaks at 0.04,
     0.07, 0.10 give a cycle of 0.03 and the eighth slip at 0.10 + 5 x 0.03 = 0.25, so at
     0.01 in U per 100 s, at U = 0.12, (0.25 - 0.12) / 0.01 x 100 s = 1300 s are left."""
-    from types import SimpleNamespace
-    clock = [1000.0]
-    monkeypatch.setattr(sweep.time, "monotonic", lambda: clock[0])
     peaks = [SimpleNamespace(U_peak=u, bulk=True, mu_m=0.2) for u in (0.04, 0.07, 0.10)]
     arrested = SimpleNamespace(U_peak=0.085, bulk=False, mu_m=0.19)
-    loop = SimpleNamespace(rod_displacement=0.11, steps=0, friction_force=1.0)
-    sim = SimpleNamespace(loop=loop, f_n=4.0, finished_events=(*peaks[:2], arrested, peaks[2]),
-                          params=SimpleNamespace(u_end=0.4, until_stationary=8))
-    observer = sweep.ProgressFile(tmp_path, every_s=0.0)
-    observer(sim)
-    clock[0] += 100.0
-    loop.rod_displacement = 0.12
-    observer(sim)
-    info = json.loads((tmp_path / "progress.json").read_text())
+    events = (*peaks[:2], arrested, peaks[2])
+    info = _progress_after(tmp_path, monkeypatch, _stub_run(0.11, 0.4, 8, events), 0.12)
     assert info["left_to"] == "bulk_cap" and info["U_left_to"] == pytest.approx(0.25)
     assert info["left_s"] == pytest.approx(1300.0)
     # where the cap's slip would come after u_end, the time left is to u_end
-    sim.params.u_end = 0.2
-    clock[0] += 100.0
-    loop.rod_displacement = 0.13
-    observer(sim)
-    info = json.loads((tmp_path / "progress.json").read_text())
-    assert info["left_to"] == "u_end" and info["left_s"] == pytest.approx(0.07 / 0.02 * 200)
+    info = _progress_after(tmp_path, monkeypatch, _stub_run(0.11, 0.2, 8, events), 0.12)
+    assert info["left_to"] == "u_end" and info["left_s"] == pytest.approx(0.08 / 0.01 * 100)
     # one bulk slip: its U stands for the cycle; none: no estimate of the cap
     assert sweep.expected_u_of_cap([0.05], 4) == pytest.approx(0.2)
     assert sweep.expected_u_of_cap([], 4) is None
