@@ -420,6 +420,31 @@ def stationary(events, rtol: float = DEFAULT_STATIONARY_RTOL) -> Stationary | No
                       cycles=tuple(e.cycle for e in tail), period=period)
 
 
+def expected_u_of_cap(u_peaks, cap: int):
+    """Where a run capped at ``cap`` bulk slips is expected to reach its last one: the last
+    bulk peak so far plus one mean bulk cycle (length in ``U``) per slip still to come.
+
+    Parameters
+    ----------
+    u_peaks : sequence of float
+        ``U`` of the bulk peaks so far (length), in order.
+    cap : int
+        The run's ``until_stationary``.
+
+    Returns
+    -------
+    float or None
+        None before the first bulk slip. With one slip its ``U`` stands for the cycle's
+        length (the first cycle, loaded from rest, is usually the longest, so the estimate
+        errs late); the run stops earlier where its cycles become stationary.
+    """
+    n = len(u_peaks)
+    if n == 0:
+        return None
+    cycle = u_peaks[0] if n == 1 else (u_peaks[-1] - u_peaks[0]) / (n - 1)
+    return u_peaks[-1] + max(cap - n, 0) * cycle
+
+
 def _trend(mu: np.ndarray) -> bool:
     """A monotone rise or fall by more than :data:`TREND_RTOL` of the mean."""
     steps = np.diff(mu)

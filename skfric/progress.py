@@ -52,28 +52,35 @@ class Progress:
         self.enabled = enabled
         self.value = self.start
         self.status = ""
+        self.aim = total  # where the time left is extrapolated to
         self._t0 = time.monotonic()  # when this process began the stage
         self._last_line = -math.inf
         self._bar = None
         if enabled and _is_terminal(self.stream):
             from tqdm import tqdm
-            # tqdm puts ", " before the postfix
-            fmt = ("{desc}: {bar}| [{elapsed}" + ("<{remaining}" if time_left else "")
-                   + "{postfix}]" if total is not None else "{desc} [{elapsed}{postfix}]")
-            # tqdm takes the rate from the progress since ``initial``
+            # tqdm puts ", " before the postfix, which holds the time left (``aim`` may lie
+            # before ``total``, where tqdm's own estimate would not know of it)
+            fmt = ("{desc}: {bar}| [{elapsed}{postfix}]" if total is not None
+                   else "{desc} [{elapsed}{postfix}]")
             self._bar = tqdm(total=total, desc=desc, bar_format=fmt, file=self.stream,
                              dynamic_ncols=True, initial=self.start)
 
-    def update(self, value: float, status: str = "") -> None:
-        """Set the progress to ``value`` (absolute, not an increment) and the status text."""
+    def update(self, value: float, status: str = "", aim: float | None = None) -> None:
+        """Set the progress to ``value`` (absolute, not an increment) and the status text.
+
+        ``aim``, where given, is where the stage is now expected to end, before ``total``
+        (a run that stops at its last bulk slip): the time left is extrapolated to it, and
+        the line says so. None keeps ``total``."""
         if not self.enabled:
             return
         self.value = float(value)
         self.status = status
+        self.aim = self.total if aim is None or self.total is None else min(aim, self.total)
         if self._bar is not None:
             shown = self.value if self.total is None else min(self.value, self.total)
             self._bar.n = shown
-            self._bar.set_postfix_str(self._text(), refresh=True)
+            self._bar.set_postfix_str(self._text() + self._left(time.monotonic()),
+                                      refresh=True)
             return
         now = time.monotonic()
         if now - self._last_line >= self.every_s:
@@ -83,7 +90,8 @@ class Progress:
         """End the stage: close the bar, or write its last line."""
         if not self.enabled:
             return
-        if self._bar is not None:
+        if self._bar is not None:  # as the plain last line: no time left
+            self._bar.set_postfix_str(self._text(), refresh=False)
             self._bar.close()
             self._bar = None
         else:
@@ -94,16 +102,21 @@ class Progress:
         total = "" if self.total is None else f"/{self.total:.4g}"
         return f"{self.value:.6g}{total}" + (f", {self.status}" if self.status else "")
 
+    def _left(self, now: float) -> str:
+        """``", about H:MM:SS left"``, at the rate since the stage began in this process,
+        to ``aim`` (named where it is not ``total``); empty before the stage has moved."""
+        if not (self.time_left and self.aim and self.start < self.value < self.aim):
+            return ""
+        left = (now - self._t0) * (self.aim - self.value) / (self.value - self.start)
+        to = "" if self.aim == self.total else f" to {self.desc} {self.aim:.4g}"
+        return f", about {_clock(left)} left{to}"
+
     def _write_line(self, now: float, final: bool = False) -> None:
         self._last_line = now
-        elapsed = now - self._t0
-        line = f"{self.desc}: {self._text()} [{_clock(elapsed)}"
         # a stage that ended before its total (a run stopped by its events) has none left
-        if (self.time_left and not final and self.total
-                and self.start < self.value < self.total):
-            left = elapsed * (self.total - self.value) / (self.value - self.start)
-            line += f", about {_clock(left)} left"
-        print(line + "]", file=self.stream, flush=True)
+        left = "" if final else self._left(now)
+        line = f"{self.desc}: {self._text()} [{_clock(now - self._t0)}{left}]"
+        print(line, file=self.stream, flush=True)
 
 
 def _is_terminal(stream) -> bool:

@@ -309,7 +309,7 @@ class Simulation:
                         observer(self)
                     if checkpointer is not None:
                         checkpointer(self)
-                    bar.update(loop.rod_displacement, self._status(row))
+                    bar.update(loop.rod_displacement, self._status(row), self.expected_end()[0])
                     if request.by is None and should_stop is not None and should_stop():
                         request.by = "request"
                     if request.by is not None:  # at a record: the checkpoint resumes exactly
@@ -328,6 +328,26 @@ class Simulation:
         finally:
             bar.close()
         return "completed", ""
+
+    def expected_end(self) -> tuple[float, str]:
+        """Where the loading stage is expected to end, and why: ``(u_end, "u_end")``, or for
+        a run with ``until_stationary`` ``(U, "bulk_cap")`` where its last bulk slip is
+        expected (:func:`skfric.events.expected_u_of_cap`), when that lies between the rod's
+        displacement and ``u_end``. Such a run stops earlier where its cycles become
+        stationary.
+
+        Returns
+        -------
+        tuple of (float, str)
+            ``U`` (length) and ``"u_end"`` or ``"bulk_cap"``.
+        """
+        p, u = self.params, self.loop.rod_displacement
+        if p.until_stationary is not None:  # only then are the events analysed
+            u_cap = events.expected_u_of_cap(
+                [e.U_peak for e in self.finished_events if e.bulk], p.until_stationary)
+            if u_cap is not None and u < u_cap < p.u_end:
+                return u_cap, "bulk_cap"
+        return p.u_end, "u_end"
 
     def _status(self, row) -> str:
         """The progress bar's text at a record: ``F_T/F_N``, and with ``until_stationary`` the

@@ -424,31 +424,6 @@ class _StopFile:
         return self.path.exists()
 
 
-def expected_u_of_cap(u_peaks, cap: int):
-    """Where a run capped at ``cap`` bulk slips is expected to reach its last one: the last
-    bulk peak so far plus one mean bulk cycle (length in ``U``) per slip still to come.
-
-    Parameters
-    ----------
-    u_peaks : sequence of float
-        ``U`` of the bulk peaks so far (length), in order.
-    cap : int
-        The run's ``until_stationary``.
-
-    Returns
-    -------
-    float or None
-        None before the first bulk slip. With one slip its ``U`` stands for the cycle's
-        length (the first cycle, loaded from rest, is usually the longest, so the estimate
-        errs late); the run stops earlier where its cycles become stationary.
-    """
-    n = len(u_peaks)
-    if n == 0:
-        return None
-    cycle = u_peaks[0] if n == 1 else (u_peaks[-1] - u_peaks[0]) / (n - 1)
-    return u_peaks[-1] + max(cap - n, 0) * cycle
-
-
 class ProgressFile:
     """Observer that writes the run's ``U`` to ``progress.json`` at most every ``every_s``,
     with the time left at the rate since its first record in this process (``left_s``,
@@ -456,8 +431,8 @@ class ProgressFile:
     (``until_stationary``) where the run has one.
 
     The time left is to ``U_left_to`` (``left_to``: ``"u_end"``, or ``"bulk_cap"``: where a
-    run with a cap is expected to reach its last bulk slip, :func:`expected_u_of_cap`,
-    when that comes before ``u_end``)."""
+    run with a cap is expected to reach its last bulk slip, see
+    :meth:`skfric.simulation.Simulation.expected_end`)."""
 
     def __init__(self, folder, every_s: float = 2.0):
         self.path = Path(folder) / "progress.json"
@@ -476,13 +451,11 @@ class ProgressFile:
         self._last = now
         t0, u0 = self._first
         u, cap = loop.rod_displacement, sim.params.until_stationary
-        target, left_to, slips = sim.params.u_end, "u_end", {}
+        target, left_to = sim.expected_end()
+        slips = {}
         if cap is not None:  # only then are the events analysed
-            bulk = [e for e in sim.finished_events if e.bulk]
-            u_cap = expected_u_of_cap([e.U_peak for e in bulk], cap)
-            if u_cap is not None and u < u_cap < target:
-                target, left_to = u_cap, "bulk_cap"
-            slips = {"events": len(sim.finished_events), "mu_m_bulk": [e.mu_m for e in bulk],
+            slips = {"events": len(sim.finished_events),
+                     "mu_m_bulk": [e.mu_m for e in sim.finished_events if e.bulk],
                      "until_stationary": cap}
         done_u = u - u0
         left_s = (target - u) * (now - t0) / done_u if done_u > 0 else None

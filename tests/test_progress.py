@@ -39,3 +39,18 @@ def test_the_last_line_of_a_stage_that_ended_early_has_no_time_left(monkeypatch)
     bar.close()
     assert out.getvalue().splitlines() == ["U: 0.25/1 [01:00, about 03:00 left]",
                                            "U: 0.25/1 [01:00]"]
+
+
+def test_the_time_left_is_to_where_the_stage_is_expected_to_end(monkeypatch):
+    """A run capped at its eighth bulk slip, expected at U = 0.25 of u_end = 0.4: at 0.1 in
+    60 s from 0, the line gives the 0.15 left to 0.25 (90 s) and names that end, not the
+    0.3 left to 0.4 (180 s); an aim beyond the total is the total."""
+    clock = iter([100.0, 160.0, 160.0])
+    monkeypatch.setattr(progress.time, "monotonic", lambda: next(clock))
+    out = io.StringIO()
+    bar = progress.Progress("U", total=0.4, stream=out, every_s=0.0)
+    bar.update(0.1, "bulk 3/8", aim=0.25)
+    bar.update(0.1, "bulk 3/8", aim=0.5)
+    assert out.getvalue().splitlines() == [
+        "U: 0.1/0.4, bulk 3/8 [01:00, about 01:30 left to U 0.25]",
+        "U: 0.1/0.4, bulk 3/8 [01:00, about 03:00 left]"]

@@ -5,11 +5,12 @@ import os
 import signal
 import time
 from pathlib import Path
-from types import SimpleNamespace
+from types import MethodType, SimpleNamespace
 
 import pytest
 
-from skfric import sweep
+from skfric import events, sweep
+from skfric.simulation import Simulation
 from skfric.sweep import Case, grid
 
 pytest.importorskip("distributed")
@@ -176,10 +177,13 @@ def test_a_stopped_sweep_stops_its_running_case_at_a_checkpoint_and_resumes_it(t
 
 
 def _stub_run(u, u_end, until_stationary, finished_events):
-    """What :class:`sweep.ProgressFile` reads of a running simulation, at ``U = u``."""
+    """What :class:`sweep.ProgressFile` reads of a running simulation, at ``U = u``, with
+    the simulation's own estimate of where it ends."""
     loop = SimpleNamespace(rod_displacement=u, steps=0, friction_force=1.0)
-    return SimpleNamespace(loop=loop, f_n=4.0, finished_events=finished_events,
-                           params=SimpleNamespace(u_end=u_end, until_stationary=until_stationary))
+    sim = SimpleNamespace(loop=loop, f_n=4.0, finished_events=finished_events,
+                          params=SimpleNamespace(u_end=u_end, until_stationary=until_stationary))
+    sim.expected_end = MethodType(Simulation.expected_end, sim)
+    return sim
 
 
 def _progress_after(folder, monkeypatch, sim, u_later, seconds=100.0):
@@ -212,16 +216,16 @@ def test_the_time_left_of_a_capped_case_is_to_its_expected_last_bulk_slip(tmp_pa
     0.01 in U per 100 s, at U = 0.12, (0.25 - 0.12) / 0.01 x 100 s = 1300 s are left."""
     peaks = [SimpleNamespace(U_peak=u, bulk=True, mu_m=0.2) for u in (0.04, 0.07, 0.10)]
     arrested = SimpleNamespace(U_peak=0.085, bulk=False, mu_m=0.19)
-    events = (*peaks[:2], arrested, peaks[2])
-    info = _progress_after(tmp_path, monkeypatch, _stub_run(0.11, 0.4, 8, events), 0.12)
+    finished = (*peaks[:2], arrested, peaks[2])
+    info = _progress_after(tmp_path, monkeypatch, _stub_run(0.11, 0.4, 8, finished), 0.12)
     assert info["left_to"] == "bulk_cap" and info["U_left_to"] == pytest.approx(0.25)
     assert info["left_s"] == pytest.approx(1300.0)
     # where the cap's slip would come after u_end, the time left is to u_end
-    info = _progress_after(tmp_path, monkeypatch, _stub_run(0.11, 0.2, 8, events), 0.12)
+    info = _progress_after(tmp_path, monkeypatch, _stub_run(0.11, 0.2, 8, finished), 0.12)
     assert info["left_to"] == "u_end" and info["left_s"] == pytest.approx(0.08 / 0.01 * 100)
     # one bulk slip: its U stands for the cycle; none: no estimate of the cap
-    assert sweep.expected_u_of_cap([0.05], 4) == pytest.approx(0.2)
-    assert sweep.expected_u_of_cap([], 4) is None
+    assert events.expected_u_of_cap([0.05], 4) == pytest.approx(0.2)
+    assert events.expected_u_of_cap([], 4) is None
 
 
 def test_a_case_run_to_its_first_event_goes_on_when_asked_for_more(tmp_path):
