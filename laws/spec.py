@@ -14,8 +14,10 @@ The names are those of the registry (:mod:`laws.registry`): the built-in laws an
 registered with :func:`laws.register` or installed through the ``skfric.laws`` entry points.
 Names and keys are case-insensitive and ``_`` may stand for ``-`` in names, so ``mu_S`` and
 ``D_c`` (the paper's spelling) work. Values are numbers, except the rate-and-state
-``evolution``. Parameters not given keep the law's defaults, with one exception: a
-velocity-weakening law (and ``otsuki2013``) without ``v_e`` gets the paper's
+``evolution``. Parameters not given keep the law's defaults, or those of a law passed as
+``defaults`` when the spec names its class (skfric's presets pass their velocity-weakening
+law, so that ``velocity-weakening:mu_k=0.12`` keeps the preset's ``v_c``), with one
+exception: a velocity-weakening law (and ``otsuki2013``) without ``v_e`` gets the paper's
 ``v_e = 0.025 v_rod`` when the rod speed is known.
 """
 
@@ -66,7 +68,8 @@ def spec_help() -> str:
     return "\n".join(lines)
 
 
-def from_spec(text: str, v_rod: float | None = None) -> FrictionLaw:
+def from_spec(text: str, v_rod: float | None = None,
+              defaults: FrictionLaw | None = None) -> FrictionLaw:
     """Build a friction law from a spec such as ``"coulomb:mu_s=0.38,mu_k=0.1"``.
 
     Parameters
@@ -77,6 +80,9 @@ def from_spec(text: str, v_rod: float | None = None) -> FrictionLaw:
         Rod speed of the run (speed units). When given, a velocity-weakening law without an
         explicit ``v_e`` gets ``v_e = 0.025 v_rod``, the paper's choice; when None it keeps
         its default ``v_e = 0`` (exact static friction).
+    defaults : FrictionLaw or None
+        Where the spec names this law's class, its parameters stand for the keys the spec
+        leaves out (``v_e`` still follows ``v_rod``); a spec of another law ignores it.
 
     Returns
     -------
@@ -108,6 +114,9 @@ def from_spec(text: str, v_rod: float | None = None) -> FrictionLaw:
         kwargs[key] = _parse_value(name, key, value, keys[key])
     if name in _VE_FROM_ROD and "v_e" not in kwargs and v_rod is not None:
         kwargs["v_e"] = VE_OVER_VROD * float(v_rod)
+    if defaults is not None and type(defaults) is make:
+        for field in dataclasses.fields(defaults):
+            kwargs.setdefault(field.name, getattr(defaults, field.name))
     return make(**kwargs)
 
 

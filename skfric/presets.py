@@ -80,8 +80,9 @@ def preset(name: str = DEFAULT_PRESET, *, L: float = 1.0, W: float = 2.0, H: flo
     until_stationary : int or None
         See :class:`skfric.params.SimulationParams`.
     law : laws.FrictionLaw, str or None
-        A law, a law spec such as ``"coulomb:mu_s=0.38,mu_k=0.1"`` (:func:`laws.from_spec`,
-        with this run's ``v_rod``), or None for the preset's velocity-weakening law.
+        A law, a law spec such as ``"coulomb:mu_s=0.38,mu_k=0.1"`` (:func:`preset_law`: a
+        velocity-weakening spec keeps the preset's values for the keys it leaves out), or
+        None for the preset's velocity-weakening law.
     numerics : Numerics or None
         None takes the defaults of :class:`skfric.params.Numerics`.
 
@@ -98,10 +99,8 @@ def preset(name: str = DEFAULT_PRESET, *, L: float = 1.0, W: float = 2.0, H: flo
         raise ValueError(f"preset = {name!r} is not one of {', '.join(PRESETS)}")
     values = _VALUES[name]
     v_rod = values["v_rod"] if v_rod is None else v_rod
-    if isinstance(law, str):
-        law = laws.from_spec(law, v_rod=v_rod)
-    elif law is None:
-        law = VelocityWeakening(mu_s=0.38, mu_k=0.1, v_c=values["v_c"], v_e=VE_OVER_VROD * v_rod)
+    if law is None or isinstance(law, str):
+        law = preset_law(name, v_rod, law)
     return SimulationParams(
         geometry=Geometry(L=L, W=W, H=H, dx=dx),
         material=Material(E=1.0, nu=0.34, rho=1.0, eta1=values["eta1"], eta2=values["eta1"]),
@@ -113,6 +112,35 @@ def preset(name: str = DEFAULT_PRESET, *, L: float = 1.0, W: float = 2.0, H: flo
         stop_after_events=stop_after_events,
         until_stationary=until_stationary,
     )
+
+
+def preset_law(name: str = DEFAULT_PRESET, v_rod: float | None = None,
+               spec: str | None = None) -> laws.FrictionLaw:
+    """The friction law of a run of preset ``name``.
+
+    Parameters
+    ----------
+    name : str
+        One of :data:`PRESETS`.
+    v_rod : float or None
+        The run's rod speed; None takes the preset's. ``v_e = 0.025 v_rod``.
+    spec : str or None
+        None for the preset's velocity-weakening law (``mu_S = 0.38``, ``mu_K = 0.1``, the
+        preset's ``v_c``); else a law spec (:func:`laws.from_spec`). A velocity-weakening
+        spec takes the preset's values for the keys it leaves out, so that
+        ``"velocity-weakening:mu_k=0.12"`` changes ``mu_K`` alone.
+
+    Raises
+    ------
+    ValueError
+        For an unknown preset or law spec, or an invalid value (naming it).
+    """
+    if name not in _VALUES:
+        raise ValueError(f"preset = {name!r} is not one of {', '.join(PRESETS)}")
+    values = _VALUES[name]
+    v_rod = values["v_rod"] if v_rod is None else v_rod
+    own = VelocityWeakening(mu_s=0.38, mu_k=0.1, v_c=values["v_c"], v_e=VE_OVER_VROD * v_rod)
+    return own if spec is None else laws.from_spec(spec, v_rod=v_rod, defaults=own)
 
 
 def default_params() -> SimulationParams:

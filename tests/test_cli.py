@@ -124,6 +124,13 @@ def _parsed_params(argv):
     (["--v-rod", "4e-5"], ("law", "v_e"), 0.025 * 4e-5),
     (["--law", "coulomb:mu_s=0.3,mu_k=0.2"], ("law", "mu_k"), 0.2),
     (["--law", "coulomb"], ("law", "name"), "coulomb"),
+    # a velocity-weakening spec changes what it names and keeps the preset's v_c (it once
+    # fell back to the law class's 3.4e-4, the 2023 text's value, under the corrected preset)
+    (["--law", "velocity-weakening:mu_k=0.12"], ("law", "mu_k"), 0.12),
+    (["--law", "velocity-weakening:mu_k=0.12"], ("law", "v_c"), 4.81e-4),
+    (["--preset", "iwashita2023", "--law", "velocity-weakening:mu_k=0.12"], ("law", "v_c"),
+     3.4e-4),
+    (["--law", "velocity-weakening"], ("law", "v_c"), 4.81e-4),
     (["--u-end", "0.05"], ("u_end",), 0.05),
     (["--stop-after-events", "2"], ("stop_after_events",), 2),
     (["--until-stationary", "6"], ("until_stationary",), 6),
@@ -205,9 +212,10 @@ def test_resume_refuses_a_changed_parameter_flag_and_names_it(tmp_path, capsys):
                         ("--integrator", "implicit")):
         code, err = _exit_code(["run", "--resume", str(out), flag, value, "--quiet"], capsys)
         assert code == 2 and flag in err and "checkpoint" in err, (flag, err)
-    # the same values as the checkpoint's are accepted
+    # the same values as the checkpoint's are accepted, the law as a fresh run reads it
     assert main(["run", "--resume", str(out), "--p-ext", "0.01", "--L", "0.2", "--quiet",
-                 "--threads", "1", "--u-end", "1.2e-5"]) == 0
+                 "--law", "velocity-weakening:mu_s=0.38", "--threads", "1",
+                 "--u-end", "1.2e-5"]) == 0
 
 
 def _vtk_files(folder):

@@ -420,6 +420,16 @@ def test_from_spec(text, v_rod, expected):
     assert law.describe() == expected.describe()
 
 
+def test_a_spec_of_the_defaults_law_fills_the_keys_it_leaves_out():
+    """A preset's law as ``defaults``: the spec's keys change, the others stay (``v_e``
+    follows the rod speed); a spec of another law ignores it."""
+    own = VelocityWeakening(mu_s=0.38, mu_k=0.1, v_c=4.81e-4, v_e=1e-6)
+    law = laws.from_spec("velocity-weakening:mu_k=0.12", v_rod=2e-5, defaults=own)
+    assert law == VelocityWeakening(mu_s=0.38, mu_k=0.12, v_c=4.81e-4, v_e=0.025 * 2e-5)
+    assert laws.from_spec("velocity-weakening", defaults=own) == own
+    assert laws.from_spec("coulomb:mu_k=0.2", defaults=own) == Coulomb(0.38, 0.2)
+
+
 @pytest.mark.parametrize("text, message", [
     ("friction", r"unknown friction law 'friction'; allowed: velocity-weakening, coulomb, "
                  r"constant, rate-state, otsuki2013"),

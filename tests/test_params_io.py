@@ -154,7 +154,9 @@ def test_preset_takes_a_law_spec_with_the_runs_rod_speed():
     """preset(law=...) takes a law spec as well as a FrictionLaw instance or None."""
     assert preset(law="coulomb:mu_s=0.4").law == laws.Coulomb(mu_s=0.4)
     p = preset(law="velocity-weakening", v_rod=1e-5)
-    assert p.law == laws.VelocityWeakening(v_e=0.025 * 1e-5)  # v_e from this run's v_rod
+    # v_e from this run's v_rod, v_c the preset's: the same law as no spec
+    assert p.law == laws.VelocityWeakening(v_c=4.81e-4, v_e=0.025 * 1e-5)
+    assert p.law == preset(v_rod=1e-5).law
     with pytest.raises(ValueError, match="unknown friction law 'nope'"):
         preset(law="nope")
 

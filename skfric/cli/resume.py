@@ -43,7 +43,10 @@ def _differences(given: dict, stored) -> list[str]:
         if key in EXTENDABLE:
             continue
         if key == "law":
-            same = laws.from_spec(value, v_rod=stored.loading.v_rod) == stored.law
+            # the law a fresh run of these flags would have (a velocity-weakening spec takes
+            # the preset's values for the keys it leaves out)
+            same = presets.preset_law(given.get("preset", presets.DEFAULT_PRESET),
+                                      stored.loading.v_rod, value) == stored.law
             have = law_text(stored.law)
         elif key == "preset":
             same = presets.preset(value).material == stored.material

@@ -120,7 +120,7 @@ def table() -> tuple[SettingFlag, ...]:
     import laws
 
     from ..params import INTEGRATORS, RELAXATIONS, Numerics
-    from ..presets import PRESETS, VE_OVER_VROD, preset
+    from ..presets import PRESETS, VE_OVER_VROD, preset, preset_law
     block, stages, stepping = GROUPS
     example = preset()  # the default case: what the unset numerics resolve to
     safety = Numerics().safety
@@ -141,8 +141,13 @@ def table() -> tuple[SettingFlag, ...]:
                     "e.g. coulomb:mu_s=0.38,mu_k=0.1",
                     unset="the preset's velocity-weakening law, "
                           f"v_e = {VE_OVER_VROD:g} V_rod",
-                    more=". Laws and their defaults: "
-                         + "; ".join(laws.spec_help().splitlines())),
+                    more=". A velocity-weakening spec keeps the preset's values for the "
+                         "keys it leaves out (mu_s 0.38, mu_k 0.1, v_c "
+                         + " or ".join(f"{preset_law(name).v_c:g} ({name})"
+                                       for name in PRESETS)
+                         + "). The other laws and their defaults: "
+                         + "; ".join(line for line in laws.spec_help().splitlines()
+                                     if not line.startswith("velocity-weakening:"))),
         SettingFlag("u_end", stages, float, "U", "final rod displacement U",
                     more="; a larger value extends a resumed run (or the finished cases of "
                          "a sweep run again) from the last checkpoint"),
