@@ -95,9 +95,7 @@ def preset(name: str = DEFAULT_PRESET, *, L: float = 1.0, W: float = 2.0, H: flo
     ValueError
         For an unknown preset or law spec, or an invalid value (naming it).
     """
-    if name not in _VALUES:
-        raise ValueError(f"preset = {name!r} is not one of {', '.join(PRESETS)}")
-    values = _VALUES[name]
+    values = _values(name)
     v_rod = values["v_rod"] if v_rod is None else v_rod
     if law is None or isinstance(law, str):
         law = preset_law(name, v_rod, law)
@@ -135,12 +133,17 @@ def preset_law(name: str = DEFAULT_PRESET, v_rod: float | None = None,
     ValueError
         For an unknown preset or law spec, or an invalid value (naming it).
     """
-    if name not in _VALUES:
-        raise ValueError(f"preset = {name!r} is not one of {', '.join(PRESETS)}")
-    values = _VALUES[name]
+    values = _values(name)
     v_rod = values["v_rod"] if v_rod is None else v_rod
     own = VelocityWeakening(mu_s=0.38, mu_k=0.1, v_c=values["v_c"], v_e=VE_OVER_VROD * v_rod)
     return own if spec is None else laws.from_spec(spec, v_rod=v_rod, defaults=own)
+
+
+def _values(name: str) -> dict:
+    """The values of preset ``name``; a ValueError naming the presets for an unknown one."""
+    if name not in _VALUES:
+        raise ValueError(f"preset = {name!r} is not one of {', '.join(PRESETS)}")
+    return _VALUES[name]
 
 
 def default_params() -> SimulationParams:
