@@ -46,5 +46,16 @@ if [ -d "$kept/cases" ]; then
     [ -e "$runs/$family/cases/$name" ] || cp -r "$case" "$runs/$family/cases/$name"
   done
 fi
+# The rod family's 0.1 H cases are the W family's W/H = 2 and 4 at 0.006 (0.1 H is the
+# default rod, so the two share a key): a W family takes them where the rod family kept them.
+if [ "${family#*-}" = W ]; then
+  for w in 2 4; do
+    rod_case=$(dirname "$0")/results/campaign/${family%-*}-rod/cases/W${w}_rod_side0.1
+    mkdir -p "$runs/$family/cases"
+    if [ -d "$rod_case" ] && [ ! -e "$runs/$family/cases/W${w}_P0.006" ]; then
+      cp -r "$rod_case" "$runs/$family/cases/W${w}_P0.006"
+    fi
+  done
+fi
 exec skfric sweep "${grid[@]}" --order p_ext --dx $dx --relax static --until-stationary 8 --u-end 0.4 \
   --checkpoint-every-s 120 --out "$runs/$family" "${@:3}"

@@ -38,7 +38,7 @@ from pathlib import Path
 import numpy as np
 
 from .files import write_atomic
-from .params import SimulationParams, count, real
+from .params import SimulationParams, count, real, rod_resolved
 from .record import SERIES
 from .results import added_columns
 
@@ -225,8 +225,8 @@ def restore(sim, data: dict) -> dict:
     """
     meta = data["meta"]
     # the checkpoint's parameters read back, so that fields added since have their defaults
-    mine = sim.params.to_dict()
-    theirs = SimulationParams.from_dict(meta["params"]).to_dict()
+    mine = rod_resolved(sim.params.to_dict())
+    theirs = rod_resolved(SimulationParams.from_dict(meta["params"]).to_dict())
     changed = sorted(k for k in set(mine) | set(theirs)
                      if k not in EXTENDABLE and mine.get(k) != theirs.get(k))
     if changed:

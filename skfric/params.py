@@ -231,6 +231,37 @@ class Loading:
         return side, xc, zc
 
 
+def rod_resolved(description: dict) -> dict:
+    """A parameter description with the rod's defaults written as the values they stand for.
+
+    ``rod_side``, ``rod_x`` and ``rod_z`` None mean ``0.1 H``, ``W/2`` and ``H/2``
+    (:meth:`Loading.rod`), so two runs of which one gives ``rod_side = 0.1`` at ``H = 1``
+    and the other leaves it out are the same run. Comparisons of runs (a sweep's key, a
+    resume) go through this.
+
+    Parameters
+    ----------
+    description : dict
+        ``SimulationParams.to_dict()``, or a part of it with ``geometry`` and ``loading``.
+
+    Returns
+    -------
+    dict
+        A copy whose ``loading`` has all three, rounded to 12 significant digits (``0.1 H``
+        need not be the float a user writes for it: ``0.1 * 0.3 != 0.03``).
+    """
+    geometry, loading = description.get("geometry"), description.get("loading")
+    if not (geometry and loading):
+        return description
+    defaults = {"rod_side": 0.1 * geometry["H"], "rod_x": 0.5 * geometry["W"],
+                "rod_z": 0.5 * geometry["H"]}
+    loading = dict(loading)
+    for name, default in defaults.items():
+        value = default if loading.get(name) is None else loading[name]
+        loading[name] = float(f"{value:.12g}")
+    return {**description, "loading": loading}
+
+
 #: Records per cube side ``dx`` of rod displacement when ``Numerics.record_du`` is None.
 RECORDS_PER_DX = 5000
 

@@ -59,7 +59,7 @@ from pathlib import Path
 
 from .checkpoint import EXTENDABLE
 from .files import write_atomic
-from .params import ADDED_NUMERICS, count
+from .params import ADDED_NUMERICS, count, rod_resolved
 
 #: Case settings a sweep may vary: keyword arguments of :func:`skfric.presets.preset`, plus
 #: ``preset`` (its name), ``law`` (a :func:`laws.from_spec` string), ``dt``, ``record_du``,
@@ -125,14 +125,15 @@ def settings_key(description: dict) -> str:
     ``until_stationary`` and ``snapshot_u`` (:data:`skfric.checkpoint.EXTENDABLE`), so one
     can continue the other.
     Numerics fields added later (:data:`skfric.params.ADDED_NUMERICS`) count only where
-    they differ from their defaults, so the key of an earlier sweep's case stays.
+    they differ from their defaults, so the key of an earlier sweep's case stays, and the
+    rod's defaults count as the values they stand for (:func:`skfric.params.rod_resolved`).
 
     Parameters
     ----------
     description : dict
         ``SimulationParams.to_dict()``.
     """
-    fixed = {k: v for k, v in description.items() if k not in EXTENDABLE}
+    fixed = {k: v for k, v in rod_resolved(description).items() if k not in EXTENDABLE}
     numerics = dict(fixed.get("numerics", {}))
     for name, default in ADDED_NUMERICS.items():
         if name in numerics and numerics[name] == default:
@@ -265,14 +266,14 @@ def differences(stored: dict, asked: dict) -> list[tuple[str, object, object]]:
     list of (name, stored value, asked value)
         None for a value one side does not have.
     """
-    a = _flatten({k: v for k, v in stored.items() if k not in EXTENDABLE})
-    b = _flatten({k: v for k, v in asked.items() if k not in EXTENDABLE})
+    a = _flatten({k: v for k, v in rod_resolved(stored).items() if k not in EXTENDABLE})
+    b = _flatten({k: v for k, v in rod_resolved(asked).items() if k not in EXTENDABLE})
     return [(_setting_name(k), a.get(k), b.get(k)) for k in sorted(set(a) | set(b))
             if a.get(k) != b.get(k)]
 
 
-def _stale_reason(folder: Path, record: dict | None, asked: dict) -> str:
-    if record is None or "key" not in record:
+def _stale_reason(folder: Path, record: dict, asked: dict) -> str:
+    if "key" not in record:
         stored = (_read_json(folder / "summary.json") or {}).get("params")
         text = "written by an earlier skfric, without the key of its settings"
         diffs = differences(stored, asked) if stored else []
@@ -303,11 +304,14 @@ def case_state(case: Case, root, params=None) -> CaseState:
     if not folder.is_dir() or not any(folder.iterdir()):
         return CaseState("pending")
     asked = (params or case.params()).to_dict()
-    record = _read_json(folder / "case.json")
+    record = _read_json(folder / "case.json") or {}
     failed = (folder / "failed.json").exists()
-    if record is None or record.get("key") != settings_key(asked):
+    # the key of the stored description rather than the stored key: the rules of the key
+    # have grown since early records were written (the rod's defaults resolved)
+    stored_key = settings_key(record["params"]) if "params" in record else record.get("key")
+    if stored_key != settings_key(asked):
         return CaseState("stale", _stale_reason(folder, record, asked), failed=failed,
-                         legacy=record is None or "key" not in record)
+                         legacy="key" not in record)
     if failed:
         return CaseState("failed", failed=True)
     summary = _read_json(folder / "summary.json")

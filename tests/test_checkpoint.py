@@ -136,6 +136,11 @@ def test_resume_refuses_other_parameters_and_empty_folders(checkpointed, tmp_pat
     other = Simulation(data["params"].replace(loading__p_ext=0.005))
     with pytest.raises(CheckpointError, match="other parameters .loading."):
         checkpoint.restore(other, data)
+    # the rod's centre given as the default it stands for (W/2) is the same run
+    assert data["params"].loading.rod_x is None
+    same = Simulation(data["params"].replace(loading__rod_x=0.5 * data["params"].geometry.W))
+    checkpoint.restore(same, data)
+    assert same.loop.steps == data["meta"]["steps"]
 
 
 def test_a_step_that_differs_in_its_last_bits_is_the_checkpoints_own(checkpointed):

@@ -213,7 +213,9 @@ def test_resume_refuses_a_changed_parameter_flag_and_names_it(tmp_path, capsys):
         code, err = _exit_code(["run", "--resume", str(out), flag, value, "--quiet"], capsys)
         assert code == 2 and flag in err and "checkpoint" in err, (flag, err)
     # the same values as the checkpoint's are accepted, the law as a fresh run reads it
+    # and the rod's side as the 0.1 H that the checkpoint's None stands for
     assert main(["run", "--resume", str(out), "--p-ext", "0.01", "--L", "0.2", "--quiet",
+                 "--rod-side", "0.1",
                  "--law", "velocity-weakening:mu_s=0.38", "--threads", "1",
                  "--u-end", "1.2e-5"]) == 0
 

@@ -105,18 +105,25 @@ def test_sweep_survives_a_killed_worker_isolates_a_bad_case_and_never_works_twic
 
 def test_the_key_covers_every_setting_but_the_extendable_ones():
     """Catches a case keyed on its folder name only (the settings that vary): every setting
-    changes the key, except u_end, stop_after_events and snapshots, which a resume extends."""
+    changes the key, except u_end, stop_after_events and snapshots, which a resume extends,
+    and a rod given as its default (rod_side None and 0.1 H were once two keys, so a case
+    copied between the W family and the rod family was stale)."""
     base = {"L": 0.5, "dx": 0.1}
     key = Case("a", base).key()
     assert Case("other-name", base).key() == key
-    for extended in ({"u_end": 0.5}, {"stop_after_events": 2}, {"snapshot_du": 1e-3}):
-        assert Case("a", {**base, **extended}).key() == key, extended
+    # the rod's default side is the value it stands for (0.1 H)
+    for same in ({"u_end": 0.5}, {"stop_after_events": 2}, {"snapshot_du": 1e-3},
+                 {"rod_side": 0.1}):
+        assert Case("a", {**base, **same}).key() == key, same
     for changed in ({"p_ext": 0.01}, {"dx": 0.05}, {"law": "coulomb"}, {"W": 1.0},
-                    {"preset": "iwashita2023"}, {"record_du": 1e-4}):
+                    {"preset": "iwashita2023"}, {"record_du": 1e-4}, {"rod_side": 0.2}):
         assert Case("a", {**base, **changed}).key() != key, changed
     assert sweep.differences(Case("a", base).params().to_dict(),
                              Case("a", {**base, "p_ext": 0.01}).params().to_dict()) == [
         ("p_ext", 0.006, 0.01)]
+    assert sweep.differences(Case("a", base).params().to_dict(),
+                             Case("a", {**base, "rod_side": 0.2}).params().to_dict()) == [
+        ("rod_side", 0.1, 0.2)]
 
 
 def test_an_invalid_case_stops_the_sweep_before_any_work(tmp_path):

@@ -6,7 +6,7 @@ import dataclasses
 
 import laws
 
-from .. import checkpoint, presets
+from .. import checkpoint, params, presets
 from .errors import UsageError
 
 #: Settings a resumed run may change (it goes further, or records more on the way): the
@@ -31,6 +31,7 @@ def _stored_values(stored) -> dict:
     values = {}
     for part in (stored.geometry, stored.loading, stored.numerics):
         values.update(dataclasses.asdict(part))
+    values.update(params.rod_resolved(stored.to_dict())["loading"])  # rod_side None = 0.1 H
     return values
 
 
