@@ -280,6 +280,50 @@ def fig2a(result: Result, path, formats=FORMATS, analysis=None, title: str | Non
     return _save(fig, path, formats)
 
 
+def fig2a_dx(results, path, formats=FORMATS, analyses=None, title: str | None = None):
+    """Fig. 2(a) of one case at several mesh sizes on one axes: ``F_T/F_N`` against ``U/H``
+    of each run (a colour per ``dx``), its bulk peaks (dots) and, where its cycles are
+    stationary, its stationary ``mu_M`` (a dashed line of its colour).
+
+    Parameters
+    ----------
+    results : sequence of Result
+        Runs of one case that differ in ``dx`` only (drawn from the coarsest).
+    path : path
+        Output stem (``.png``/``.pdf`` added).
+    formats : tuple of str
+    analyses : sequence of skfric.events.EventAnalysis or None
+        One per run; None analyses each with the defaults.
+    """
+    analyses = analyses or [ev.analyse(r) for r in results]
+    def dx(run):
+        return run[0].summary["params"]["geometry"]["dx"]
+    runs = sorted(zip(results, analyses), key=dx, reverse=True)
+    fig, ax = plt.subplots(figsize=(7.5, 3.6), constrained_layout=True)
+    u_max = 0.0
+    for k, (result, a) in enumerate(runs):
+        g = result.summary["params"]["geometry"]
+        s, color = result.series, f"C{k}"
+        ax.plot(s["U"] / g["H"], s["ratio"], lw=0.9, color=color,
+                label=f"dx = H/{g['H'] / g['dx']:.3g}")
+        bulk = a.bulk
+        ax.plot([e.U_peak / g["H"] for e in bulk], [e.mu_m for e in bulk], "o", ms=3.5,
+                color=color)
+        if a.stationary is not None:
+            ax.axhline(a.stationary.mu_m, color=color, lw=0.8, ls="--",
+                       label=rf"$\mu_\mathrm{{M}}$ = {a.stationary.mu_m:.4f} (stationary)")
+        u_max = max(u_max, s["U"][-1] / g["H"] if len(s["U"]) else 0.0)
+    _guides(ax, _law(runs[0][0]))
+    ax.set_xlabel(r"$U/H$")
+    ax.set_ylabel(r"$F_\mathrm{T}/F_\mathrm{N}$")
+    ax.set_xlim(0, u_max or 1)
+    ax.set_ylim(bottom=0)
+    if title:
+        ax.set_title(title, fontsize=9)
+    _legend_outside(ax)
+    return _save(fig, path, formats)
+
+
 def plot_ratio(result: Result, path, title: str | None = None) -> Path:
     """F_T/F_N against U, the paper's Fig. 2(a) style; mu_M of each cycle as dots.
 

@@ -159,6 +159,44 @@ def test_several_sources_give_their_runs_together_each_once(stored, tmp_path):
     assert tags == ["W__cases__a", "L__cases__a"]
 
 
+def _with_params(r, **changes):
+    """The run ``r`` with its recorded parameters changed (``"geometry.dx": 0.125``)."""
+    summary = json.loads(json.dumps(r.summary))
+    for path, value in changes.items():
+        part, name = path.split(".")
+        summary["params"][part][name] = value
+    return Result(summary=summary, series=r.series,
+                  interface={k: r.interface[k] for k in ("x", "y", "area")})
+
+
+def test_a_case_at_two_mesh_sizes_gets_one_figure_of_both(stored, tmp_path):
+    """Catches a resolution figure that groups runs of different physics (another P_ext),
+    misses a pair whose rod is given once as its default and once as its value, or is
+    drawn for a case run at one dx only."""
+    _, r = stored
+    g = r.summary["params"]["geometry"]
+    runs = {"coarse": r, "fine": _with_params(r, **{"geometry.dx": g["dx"] / 2}),
+            "other_p": _with_params(r, **{"loading.p_ext": 0.004}),
+            "other_p_fine": _with_params(r, **{"loading.p_ext": 0.004,
+                                               "geometry.dx": g["dx"] / 2})}
+    assert r.summary["params"]["loading"]["rod_x"] is None
+    runs["fine"] = _with_params(runs["fine"], **{"loading.rod_x": 0.5 * g["W"]})
+    for name, run in runs.items():
+        run.save(tmp_path / "runs" / name)
+    out = tmp_path / "figs"
+    assert _figures(["--from", str(tmp_path / "runs"), "--out", str(out),
+                     "--formats", "png"]) == 0
+    written = sorted(p.name for p in out.glob("fig2a_dx_*"))
+    assert written == ["fig2a_dx_coarse.png", "fig2a_dx_other_p.png"]
+    assert (out / "fig2a_dx_coarse.png").stat().st_size > 5000
+    # a single run is no comparison
+    (tmp_path / "alone").mkdir()
+    r.save(tmp_path / "alone" / "coarse")
+    assert _figures(["--from", str(tmp_path / "alone"), "--out", str(tmp_path / "f1"),
+                     "--formats", "png"]) == 0
+    assert not list((tmp_path / "f1").glob("fig2a_dx_*"))
+
+
 def test_a_lifted_node_is_white_in_the_slip_map_and_the_map_has_its_key():
     """Catches a slip map that paints lifted nodes (p = 0) as stuck: they are in no contact,
     and the sigma/p map beside it leaves them white. The key names the three states."""

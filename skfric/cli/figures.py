@@ -8,6 +8,8 @@ recursively for ``summary.json``). Written to ``--out``:
   with interface snapshots also ``fig3a_<run>`` (slip maps at ``U_1..U_4``), ``fig5_<run>``
   (``sigma_fric/p`` maps) and ``figS1_<run>`` (``L > W``), ``figS2_<run>`` (``W > L``) or
   ``figS12_<run>`` (``L = W``): the slip, ``sigma_fric/p`` and ``p`` maps at ``U_3``;
+* per case run at several mesh sizes (runs that differ in ``dx`` alone): ``fig2a_dx_<run>``
+  (``F_T/F_N`` against ``U`` of each, ``<run>`` its coarsest);
 * over all runs of one physics family (same material, law, ``V_rod``, ``dx``): ``fig2b``,
   ``fig3c``, ``figS3`` (runs with ``W/H = 1``), ``fig2c``, ``fig3d`` (``L/H = 1``), ``fig4``
   and ``cycles`` (``mu_M`` of every bulk slip, one panel per pressure; all); with several
@@ -35,7 +37,8 @@ from .. import events as ev
 from .. import figures as F
 from ..analysis.large_l import ALPHA_A
 from ..analysis.large_w import ALPHA_B
-from ..params import record_du_of
+from ..checkpoint import EXTENDABLE
+from ..params import record_du_of, rod_resolved
 from ..results import Result
 from .arglist import ListArg
 
@@ -117,16 +120,27 @@ def _tag(run: Path, source: Path) -> str:
     return "__".join(parts) or run.name
 
 
+def _source_names(sources: list[Path]) -> list[str]:
+    """A name per source: its folder's name, with as many of the folders above it as make
+    the names differ (``h10-rod__cases__a`` and ``h20-rod__cases__a`` for two ``a``)."""
+    parts = [Path(s).resolve().parts for s in sources]
+    for depth in range(1, max(len(p) for p in parts) + 1):
+        names = ["__".join(p[-depth:]) for p in parts]
+        if len(set(names)) == len(names):
+            return names
+    return [f"{name}_{k}" for k, name in enumerate(names)]  # the same folder given twice
+
+
 def _tagged_runs(sources: list[Path]) -> list[tuple[Path, str]]:
     """``(run folder, tag)`` of every run under the sources, each run once."""
     runs, seen = [], set()
-    for source in sources:
+    for source, name in zip(sources, _source_names(sources)):
         for run in find_runs(source):
             if run.resolve() in seen:
                 continue
             seen.add(run.resolve())
             tag = _tag(run, source)
-            runs.append((run, f"{source.name}__{tag}" if len(sources) > 1 else tag))
+            runs.append((run, f"{name}__{tag}" if len(sources) > 1 else tag))
     return runs
 
 
@@ -189,7 +203,7 @@ def build(source: Path, out: Path, formats=F.FORMATS, alpha_a: float = ALPHA_A,
     settings = {} if drop is None else {"drop": drop}
     render = dict(animate=animate, animate_every=animate_every) if pyvista else None
     files: list[Path] = []
-    rows, suggestions, points = [], {}, []
+    rows, suggestions, points, analysed = [], {}, [], []
     for run, tag in runs:
         if not (run / "timeseries.npz").is_file():
             point = _kept(run, tag, drop)
@@ -208,10 +222,12 @@ def build(source: Path, out: Path, formats=F.FORMATS, alpha_a: float = ALPHA_A,
         if targets and not _covered(result, targets):
             suggestions[tag] = _suggested_snapshots(result, targets)
         points.append(point)
+        analysed.append((result, analysis, tag))
         rows.append(_analysed_row(result, analysis, point, tag))
         log(f"{tag}: {len(analysis.events)} events ({len(analysis.bulk)} bulk), mu_M = "
             f"{_fmt(point.mu_m)}, A_c/A_0 = {_fmt(point.area_c)}"
             + ("" if point.stationary else " (not stationary)"))
+    files += _dx_figures(analysed, out, formats)
     alpha_2013 = _alpha_2013(points, alpha_2013, log)
     files += _family_figures(points, out, formats, alpha_a, alpha_b, alpha_2013["alpha"])
     _write_csv(out / "runs.csv", rows)
@@ -232,6 +248,32 @@ def _run_figures(result, analysis, point, out: Path, tag: str, formats) -> list[
         files += F.fig5(result, out / f"fig5_{tag}", formats, analysis=analysis)
         files += F.fig_s12(result, out / f"{_suffix_s12(point)}_{tag}", formats,
                            analysis=analysis)
+    return files
+
+
+def _case_but_dx(params: dict) -> str:
+    """What a run computes, but its mesh size: two runs with the same text are one case at
+    two resolutions (the rod's defaults resolved, the extendable parameters left out)."""
+    case = {k: v for k, v in rod_resolved(params).items() if k not in EXTENDABLE}
+    case["geometry"] = {k: v for k, v in case["geometry"].items() if k != "dx"}
+    return json.dumps(case, sort_keys=True)
+
+
+def _dx_figures(analysed, out: Path, formats) -> list[Path]:
+    """``fig2a_dx_<tag>`` for every case run at several ``dx`` (``<tag>``: its coarsest run)."""
+    cases: dict[str, list] = {}
+    for run in analysed:
+        cases.setdefault(_case_but_dx(run[0].summary["params"]), []).append(run)
+    files = []
+    for runs in cases.values():
+        if len({r.summary["params"]["geometry"]["dx"] for r, _, _ in runs}) < 2:
+            continue
+        runs.sort(key=lambda run: -run[0].summary["params"]["geometry"]["dx"])
+        g, lo = (runs[0][0].summary["params"][k] for k in ("geometry", "loading"))
+        files += F.fig2a_dx([r for r, _, _ in runs], out / f"fig2a_dx_{runs[0][2]}", formats,
+                            analyses=[a for _, a, _ in runs],
+                            title=f"L/H={g['L'] / g['H']:g}, W/H={g['W'] / g['H']:g}, "
+                                  f"P_ext={lo['p_ext']:g}")
     return files
 
 
