@@ -296,9 +296,8 @@ def fig2a_dx(results, path, formats=FORMATS, analyses=None, title: str | None = 
         One per run; None analyses each with the defaults.
     """
     analyses = analyses or [ev.analyse(r) for r in results]
-    def dx(run):
-        return run[0].summary["params"]["geometry"]["dx"]
-    runs = sorted(zip(results, analyses), key=dx, reverse=True)
+    runs = sorted(zip(results, analyses), reverse=True,
+                  key=lambda run: run[0].summary["params"]["geometry"]["dx"])
     fig, ax = plt.subplots(figsize=(7.5, 3.6), constrained_layout=True)
     u_max = 0.0
     for k, (result, a) in enumerate(runs):

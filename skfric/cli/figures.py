@@ -268,9 +268,9 @@ def _dx_figures(analysed, out: Path, formats) -> list[Path]:
     for runs in cases.values():
         if len({r.summary["params"]["geometry"]["dx"] for r, _, _ in runs}) < 2:
             continue
-        runs.sort(key=lambda run: -run[0].summary["params"]["geometry"]["dx"])
-        g, lo = (runs[0][0].summary["params"][k] for k in ("geometry", "loading"))
-        files += F.fig2a_dx([r for r, _, _ in runs], out / f"fig2a_dx_{runs[0][2]}", formats,
+        coarsest = max(runs, key=lambda run: run[0].summary["params"]["geometry"]["dx"])
+        g, lo = (coarsest[0].summary["params"][k] for k in ("geometry", "loading"))
+        files += F.fig2a_dx([r for r, _, _ in runs], out / f"fig2a_dx_{coarsest[2]}", formats,
                             analyses=[a for _, a, _ in runs],
                             title=f"L/H={g['L'] / g['H']:g}, W/H={g['W'] / g['H']:g}, "
                                   f"P_ext={lo['p_ext']:g}")
