@@ -55,6 +55,13 @@ LOOP_ARRAYS = ("u", "v", "rod_u0", "normal", "traction", "speed", "rod_force", "
 #: Parameters a resumed run may change: how far it goes and what it records on the way.
 EXTENDABLE = ("u_end", "stop_after_events", "until_stationary", "snapshot_u")
 
+
+def comparable(description: dict) -> dict:
+    """What decides whether two runs are the same run: a parameter description
+    (``SimulationParams.to_dict()``) without the :data:`EXTENDABLE` parameters, the rod's
+    defaults written as their values (:func:`skfric.params.rod_resolved`)."""
+    return {k: v for k, v in rod_resolved(description).items() if k not in EXTENDABLE}
+
 _PATTERN = "ckpt-*.npz"
 
 
@@ -225,10 +232,9 @@ def restore(sim, data: dict) -> dict:
     """
     meta = data["meta"]
     # the checkpoint's parameters read back, so that fields added since have their defaults
-    mine = rod_resolved(sim.params.to_dict())
-    theirs = rod_resolved(SimulationParams.from_dict(meta["params"]).to_dict())
-    changed = sorted(k for k in set(mine) | set(theirs)
-                     if k not in EXTENDABLE and mine.get(k) != theirs.get(k))
+    mine = comparable(sim.params.to_dict())
+    theirs = comparable(SimulationParams.from_dict(meta["params"]).to_dict())
+    changed = sorted(k for k in set(mine) | set(theirs) if mine.get(k) != theirs.get(k))
     if changed:
         raise CheckpointError("the checkpoint was written by a run with other parameters ("
                               + ", ".join(changed) + "); only " + ", ".join(EXTENDABLE)

@@ -57,9 +57,9 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
-from .checkpoint import EXTENDABLE
+from .checkpoint import comparable
 from .files import write_atomic
-from .params import ADDED_NUMERICS, count, rod_resolved
+from .params import ADDED_NUMERICS, count
 
 #: Case settings a sweep may vary: keyword arguments of :func:`skfric.presets.preset`, plus
 #: ``preset`` (its name), ``law`` (a :func:`laws.from_spec` string), ``dt``, ``record_du``,
@@ -126,14 +126,14 @@ def settings_key(description: dict) -> str:
     can continue the other.
     Numerics fields added later (:data:`skfric.params.ADDED_NUMERICS`) count only where
     they differ from their defaults, so the key of an earlier sweep's case stays, and the
-    rod's defaults count as the values they stand for (:func:`skfric.params.rod_resolved`).
+    rod's defaults count as the values they stand for (:func:`skfric.checkpoint.comparable`).
 
     Parameters
     ----------
     description : dict
         ``SimulationParams.to_dict()``.
     """
-    fixed = {k: v for k, v in rod_resolved(description).items() if k not in EXTENDABLE}
+    fixed = comparable(description)
     numerics = dict(fixed.get("numerics", {}))
     for name, default in ADDED_NUMERICS.items():
         if name in numerics and numerics[name] == default:
@@ -266,8 +266,7 @@ def differences(stored: dict, asked: dict) -> list[tuple[str, object, object]]:
     list of (name, stored value, asked value)
         None for a value one side does not have.
     """
-    a = _flatten({k: v for k, v in rod_resolved(stored).items() if k not in EXTENDABLE})
-    b = _flatten({k: v for k, v in rod_resolved(asked).items() if k not in EXTENDABLE})
+    a, b = _flatten(comparable(stored)), _flatten(comparable(asked))
     return [(_setting_name(k), a.get(k), b.get(k)) for k in sorted(set(a) | set(b))
             if a.get(k) != b.get(k)]
 

@@ -37,8 +37,8 @@ from .. import events as ev
 from .. import figures as F
 from ..analysis.large_l import ALPHA_A
 from ..analysis.large_w import ALPHA_B
-from ..checkpoint import EXTENDABLE
-from ..params import record_du_of, rod_resolved
+from ..checkpoint import comparable
+from ..params import record_du_of
 from ..results import Result
 from .arglist import ListArg
 
@@ -254,7 +254,7 @@ def _run_figures(result, analysis, point, out: Path, tag: str, formats) -> list[
 def _case_but_dx(params: dict) -> str:
     """What a run computes, but its mesh size: two runs with the same text are one case at
     two resolutions (the rod's defaults resolved, the extendable parameters left out)."""
-    case = {k: v for k, v in rod_resolved(params).items() if k not in EXTENDABLE}
+    case = comparable(params)
     case["geometry"] = {k: v for k, v in case["geometry"].items() if k != "dx"}
     return json.dumps(case, sort_keys=True)
 
