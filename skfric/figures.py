@@ -703,10 +703,11 @@ def fit_alpha_2013(results):
 
 
 def fig_s3(results, path, formats=FORMATS, alpha_a: float = ALPHA_A,
-           alpha_2013: float = ALPHA_2013):
+           alpha_2013: float = ALPHA_2013, alpha_at_bound: str | None = None):
     """Supplementary Fig. S3: ``mu_M`` against ``P_ext/E`` for each ``L/H`` (``W/H = 1``);
     thin solid: the 2013 model (S-eq. Ac_equal_2013 and eq. 6, ``alpha``); dash-dotted: the
-    large-L model (eq. 4 and 6, ``alpha_A``)."""
+    large-L model (eq. 4 and 6, ``alpha_A``). ``alpha_at_bound`` (``"lower"``,
+    ``"upper"``: :attr:`skfric.analysis.fit.FitResult.at_bound`) says so in the title."""
     from .analysis import large_l, otsuki2013
     points = _points(results)
     groups = _series_by(points, "W", 1.0, "L")
@@ -727,8 +728,9 @@ def fig_s3(results, path, formats=FORMATS, alpha_a: float = ALPHA_A,
     _log_pressure_axis(ax)
     ax.set_xlabel(r"$P_\mathrm{ext}/E$")
     ax.set_ylabel(r"$\mu_\mathrm{M}$")
-    ax.set_title(rf"solid: 2013 model, $\alpha = {alpha_2013:.3g}$; dash-dot: large-$L$ model, "
-                 rf"$\alpha_\mathrm{{A}} = {alpha_a:g}$", fontsize=8)
+    bound = f" (the {alpha_at_bound} end of the fit's interval)" if alpha_at_bound else ""
+    ax.set_title(rf"solid: 2013 model, $\alpha = {alpha_2013:.3g}${bound}; dash-dot: "
+                 rf"large-$L$ model, $\alpha_\mathrm{{A}} = {alpha_a:g}$", fontsize=8)
     _legend_outside(ax)
     return _save(fig, path, formats)
 

@@ -216,9 +216,23 @@ def test_fit_recovers_alpha_from_its_own_curve(model, mod, true):
     p = np.array([0.004, 0.008, 0.012, 0.016, 0.02, 0.012])
     size = np.array([2.0, 2.0, 4.0, 4.0, 8.0, 1.0])
     res = fit.fit_alpha(model, p, mod.mu_m(p, size, true), size, alpha0=0.1)
-    assert res.success
+    assert res.success and res.at_bound is None
     assert res.alpha == pytest.approx(true, rel=1e-8)
     assert res.rms < 1e-10 and res.residuals.shape == p.shape
+
+
+def test_a_fit_that_ends_at_an_end_of_its_interval_says_so():
+    """Data below what the large-L model reaches at any alpha (mu_M - mu_K ~ alpha^(1/2)
+    falls towards 0): the residual falls all the way to the lower end, which the result
+    names, while the same data from alpha = 0.01 inside a wider interval end lower still."""
+    p = np.array([0.004, 0.008, 0.012])
+    data = np.full(p.size, 0.1)
+    res = fit.fit_alpha("large-l", p, data, 4.0)
+    assert res.alpha == pytest.approx(1e-4, rel=1e-6) and res.at_bound == "lower"
+    wider = fit.fit_alpha("large-l", p, data, 4.0, bounds=(1e-8, 1e2))
+    assert wider.alpha < 1e-4 and wider.at_bound == "lower"
+    inside = fit.fit_alpha("large-l", p, large_l.mu_m(p, 4.0, 0.2) - 0.002, 4.0)
+    assert inside.at_bound is None and 0.1 < inside.alpha < 0.2
 
 
 def test_fit_with_noise_returns_residuals():

@@ -231,9 +231,26 @@ def test_the_2013_alpha_fitted_to_the_w1_runs_is_the_one_that_made_them(stored):
             for L, p in ((1, 0.004), (2, 0.004), (4, 0.002), (4, 0.012))]
     stray = dataclasses.replace(base, W=2 * base.H, p_ext=0.004, mu_m=0.1)
     fit = figures.fit_alpha_2013([*made, stray])
-    assert fit.alpha == pytest.approx(0.03, rel=1e-5)
+    assert fit.alpha == pytest.approx(0.03, rel=1e-5) and fit.at_bound is None
     assert fit.residuals.size == 4
     assert figures.fit_alpha_2013(made[:1]) is None
+
+
+def test_a_2013_alpha_at_the_end_of_the_fit_interval_is_reported_as_such(stored):
+    """Runs far below the 2013 model at any alpha pull the fit to the lower end of its
+    interval: skfric figures says the runs do not determine alpha, in its log and its
+    manifest, instead of printing the end as a fitted value."""
+    import dataclasses
+    from skfric.cli.figures import _alpha_2013
+    _, r = stored
+    base = figures.run_point(r)
+    low = [dataclasses.replace(base, L=L * base.H, W=base.H, p_ext=p, mu_m=0.1)
+           for L, p in ((1, 0.006), (2, 0.008), (4, 0.012))]
+    lines = []
+    got = _alpha_2013(low, "fit", lines.append)
+    assert got["fitted"] and got["at_bound"] == "lower"
+    assert got["alpha"] == pytest.approx(1e-4, rel=1e-6)
+    assert any("lower end" in line and "do not determine" in line for line in lines)
 
 
 def test_bulk_cycles_are_the_bulk_slips_in_order_with_the_stationary_ones_marked(stored):

@@ -16,6 +16,9 @@ import numpy as np
 from . import models
 from .common import PAPER, ModelParams, check_params, positive
 
+#: A fitted ``log(alpha)`` this close to an end of the search interval is at that end.
+_BOUND_TOL = 1e-6
+
 
 @dataclasses.dataclass(frozen=True)
 class FitResult:
@@ -35,6 +38,10 @@ class FitResult:
         no information on ``alpha`` and are kept only in the residuals.
     success : bool
     message : str
+    at_bound : str or None
+        ``"lower"`` or ``"upper"`` when the best ``alpha`` is an end of the search interval
+        (the residual still falls beyond it, so the data do not determine ``alpha``), else
+        None.
     """
 
     model: str
@@ -44,6 +51,7 @@ class FitResult:
     n_clipped: int
     success: bool
     message: str
+    at_bound: str | None
 
 
 def fit_alpha(model: str, p_ext, mu_m, size, params: ModelParams = PAPER, *,
@@ -67,7 +75,8 @@ def fit_alpha(model: str, p_ext, mu_m, size, params: ModelParams = PAPER, *,
     alpha0 : float or None
         Starting value (default: the paper's value for the model).
     bounds : (float, float)
-        Search interval for ``alpha``, ``0 < low < high``.
+        Search interval for ``alpha``, ``0 < low < high``; a best fit at one of its ends is
+        reported in :attr:`FitResult.at_bound`, not widened.
 
     Returns
     -------
@@ -109,9 +118,12 @@ def fit_alpha(model: str, p_ext, mu_m, size, params: ModelParams = PAPER, *,
     sol = least_squares(residual, [np.log(alpha0)], bounds=([np.log(lo)], [np.log(hi)]),
                         x_scale=[1.0], xtol=1e-14, ftol=1e-14, gtol=1e-14)
     alpha = float(np.exp(sol.x[0]))
+    # an end of the interval is reached to the solver's tolerance in log(alpha)
+    at_bound = ("lower" if sol.x[0] - np.log(lo) < _BOUND_TOL
+                else "upper" if np.log(hi) - sol.x[0] < _BOUND_TOL else None)
     res = predict(p_ext, size, alpha, params) - mu_data
     n_clipped = int(np.sum(np.isclose(predict(p_ext, size, alpha, params), params.mu_s,
                                       rtol=0, atol=1e-15)))
     return FitResult(model=model, alpha=alpha, residuals=np.asarray(res, dtype=float),
                      rms=float(np.sqrt(np.mean(res ** 2))), n_clipped=n_clipped,
-                     success=bool(sol.success), message=str(sol.message))
+                     success=bool(sol.success), message=str(sol.message), at_bound=at_bound)

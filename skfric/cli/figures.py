@@ -193,8 +193,9 @@ def build(source: Path, out: Path, formats=F.FORMATS, alpha_a: float = ALPHA_A,
     dict
         ``files`` (list of str), ``runs`` (per run: tag, sizes, ``mu_M``, ``A_c/A_0``, ...),
         ``snapshot_suggestions`` (tag -> ``U_1..U_4``), ``alpha_2013`` (the value of
-        Fig. S3, with ``fitted``, and when fitted the rms residual, the number of runs and
-        of those where the model is clipped at mu_S).
+        Fig. S3, with ``fitted``, and when fitted the rms residual, the number of runs, of
+        those where the model is clipped at mu_S, and ``at_bound``: the end of the search
+        interval the fit stopped at, or None).
     """
     sources = [Path(source)] if isinstance(source, (str, Path)) else [Path(s) for s in source]
     runs = _tagged_runs(sources)
@@ -229,7 +230,7 @@ def build(source: Path, out: Path, formats=F.FORMATS, alpha_a: float = ALPHA_A,
             + ("" if point.stationary else " (not stationary)"))
     files += _dx_figures(analysed, out, formats)
     alpha_2013 = _alpha_2013(points, alpha_2013, log)
-    files += _family_figures(points, out, formats, alpha_a, alpha_b, alpha_2013["alpha"])
+    files += _family_figures(points, out, formats, alpha_a, alpha_b, alpha_2013)
     _write_csv(out / "runs.csv", rows)
     manifest = {"files": [str(f) for f in files], "runs": rows,
                 "snapshot_suggestions": suggestions, "alpha_2013": alpha_2013}
@@ -351,14 +352,19 @@ def _alpha_2013(points, asked, log) -> dict:
     log(f"Fig. S3: alpha = {fit.alpha:.4g} fitted to {fit.residuals.size} W/H = 1 runs "
         f"(rms residual of mu_M {fit.rms:.4f}; at {fit.n_clipped} of them the model has the "
         "whole interface slip, mu_M = mu_S, and they do not move alpha)")
+    if fit.at_bound:
+        log(f"Fig. S3: alpha = {fit.alpha:.4g} is the {fit.at_bound} end of the fit's search "
+            "interval and the residual still falls beyond it: these runs do not determine "
+            "alpha")
     return {"alpha": fit.alpha, "fitted": True, "rms": fit.rms, "runs": fit.residuals.size,
-            "clipped": fit.n_clipped}
+            "clipped": fit.n_clipped, "at_bound": fit.at_bound}
 
 
 def _family_figures(points, out: Path, formats, alpha_a: float,
-                    alpha_b: float, alpha_2013: float) -> list[Path]:
+                    alpha_b: float, alpha_2013: dict) -> list[Path]:
     """Figs. 2(b,c), 3(c,d), 4, S3 and the bulk cycles over the runs of each physics family
-    (``_f<k>`` appended when there are several)."""
+    (``_f<k>`` appended when there are several); ``alpha_2013`` as :func:`_alpha_2013`
+    gives it."""
     families = []  # by equality: a family may hold lists, which cannot be hashed
     for p in points:
         if p.family not in families:
@@ -374,7 +380,8 @@ def _family_figures(points, out: Path, formats, alpha_a: float,
         files += F.fig4(sel, out / f"fig4{sfx}", formats)
         files += F.fig_cycles(sel, out / f"cycles{sfx}", formats)
         files += F.fig_s3(sel, out / f"figS3{sfx}", formats, alpha_a=alpha_a,
-                          alpha_2013=alpha_2013)
+                          alpha_2013=alpha_2013["alpha"],
+                          alpha_at_bound=alpha_2013.get("at_bound"))
     return files
 
 
