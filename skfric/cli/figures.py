@@ -349,13 +349,13 @@ def _alpha_2013(points, asked, log) -> dict:
         log(f"--alpha-2013 fit: fewer than two W/H = 1 runs of the paper's law; Fig. S3 "
             f"takes alpha = {F.ALPHA_2013:g}")
         return {"alpha": F.ALPHA_2013, "fitted": False}
-    log(f"Fig. S3: alpha = {fit.alpha:.4g} fitted to {fit.residuals.size} W/H = 1 runs "
-        f"(rms residual of mu_M {fit.rms:.4f}; at {fit.n_clipped} of them the model has the "
-        "whole interface slip, mu_M = mu_S, and they do not move alpha)")
-    if fit.at_bound:
-        log(f"Fig. S3: alpha = {fit.alpha:.4g} is the {fit.at_bound} end of the fit's search "
-            "interval and the residual still falls beyond it: these runs do not determine "
-            "alpha")
+    runs = f"{fit.residuals.size} W/H = 1 runs"
+    how = (f"is the {fit.at_bound} end of the fit's search interval, and the residual still "
+           f"falls beyond it: these {runs} do not determine alpha" if fit.at_bound
+           else f"fitted to {runs}")
+    log(f"Fig. S3: alpha = {fit.alpha:.4g} {how} (rms residual of mu_M {fit.rms:.4f}; at "
+        f"{fit.n_clipped} of them the model has the whole interface slip, mu_M = mu_S, and "
+        "they do not move alpha)")
     return {"alpha": fit.alpha, "fitted": True, "rms": fit.rms, "runs": fit.residuals.size,
             "clipped": fit.n_clipped, "at_bound": fit.at_bound}
 
