@@ -224,7 +224,8 @@ def test_fit_recovers_alpha_from_its_own_curve(model, mod, true):
 def test_a_fit_that_ends_at_an_end_of_its_interval_says_so():
     """Data below what the large-L model reaches at any alpha (mu_M - mu_K ~ alpha^(1/2)
     falls towards 0): the residual falls all the way to the lower end, which the result
-    names, while the same data from alpha = 0.01 inside a wider interval end lower still."""
+    names; a wider interval takes the fit further down, to its own end, and data the model
+    can reach give an interior fit."""
     p = np.array([0.004, 0.008, 0.012])
     data = np.full(p.size, 0.1)
     res = fit.fit_alpha("large-l", p, data, 4.0)
