@@ -50,6 +50,10 @@ ALPHA_A = _ALPHA["large-l"]
 ALPHA_B = _ALPHA["large-w"]
 ALPHA_2013 = _ALPHA["otsuki2013"]
 
+#: The runs the paper fits the 2013 ``alpha`` to (Fig. S3): ``L/H = 2`` (``W/H = 1``) at
+#: ``P_ext/E`` above this.
+FIT_2013_L, FIT_2013_P_MIN = 2.0, 0.01
+
 _MARKERS = "osD^v<>ph"
 
 
@@ -685,18 +689,21 @@ def fig_s12(result: Result, path, formats=FORMATS, U: float | None = None, analy
 
 # ---------------------------------------------------------------------------- Fig. S3
 def fit_alpha_2013(results):
-    """The 2013 model's ``alpha`` fitted to ``mu_M`` of the ``W/H = 1`` runs (every ``L/H``)
-    by least squares (:func:`skfric.analysis.fit.fit_alpha`); None with fewer than two such
-    runs or another law than the paper's.
+    """The 2013 model's ``alpha`` fitted as the paper chose it (Supplementary Note, Fig. S3:
+    "such that the analytical result matches the FEM results for L/H = 2 and
+    P_ext/E > 0.01"): by least squares (:func:`skfric.analysis.fit.fit_alpha`) to ``mu_M``
+    of the ``L/H = 2``, ``W/H = 1`` runs above :data:`FIT_2013_P_MIN`; None without such a
+    run or with another law than the paper's.
 
     Returns
     -------
     skfric.analysis.fit.FitResult or None
     """
     from .analysis.fit import fit_alpha
-    pts = [p for g in _series_by(_points(results), "W", 1.0, "L").values() for p in g]
-    mp = model_params(pts[0].result.summary["params"]) if len(pts) >= 2 else None
-    if mp is None:
+    pts = _series_by(_points(results), "W", 1.0, "L").get(FIT_2013_L, [])
+    mp = model_params(pts[0].result.summary["params"]) if pts else None
+    pts = [p for p in pts if mp is not None and p.p_ext / mp.E > FIT_2013_P_MIN]
+    if not pts:
         return None
     return fit_alpha("otsuki2013", [p.p_ext for p in pts], [p.mu_m for p in pts],
                      [p.L for p in pts], mp, alpha0=ALPHA_2013)

@@ -217,35 +217,39 @@ def test_a_lifted_node_is_white_in_the_slip_map_and_the_map_has_its_key():
     plt.close(fig)
 
 
-def test_the_2013_alpha_fitted_to_the_w1_runs_is_the_one_that_made_them(stored):
-    """Catches a fit over the wrong runs (W/H != 1 included), the wrong model or the wrong
-    size (W for L): runs whose mu_M is the 2013 model's at alpha = 0.03 give back 0.03, and
-    a W/H = 2 run far off the model does not move it."""
+def test_the_2013_alpha_is_fitted_to_the_runs_the_paper_fitted_it_to(stored):
+    """The paper fits alpha to L/H = 2 (W/H = 1) at P_ext/E > 0.01. Catches a fit over the
+    wrong runs, the wrong model or the wrong size (W for L): two such runs whose mu_M is the
+    2013 model's at alpha = 0.03 give back 0.03, and runs far off the model at another L/H,
+    at P_ext/E <= 0.01 or at W/H = 2 do not move it."""
     import dataclasses
     from skfric.analysis import otsuki2013
     _, r = stored
     base = figures.run_point(r)
     mp = figures.model_params(r.summary["params"])
-    made = [dataclasses.replace(base, L=L * base.H, W=base.H, p_ext=p,
-                                mu_m=float(otsuki2013.mu_m(p, L * base.H, 0.03, mp)))
-            for L, p in ((1, 0.004), (2, 0.004), (4, 0.002), (4, 0.012))]
-    stray = dataclasses.replace(base, W=2 * base.H, p_ext=0.004, mu_m=0.1)
-    fit = figures.fit_alpha_2013([*made, stray])
+
+    def run(L, W, p, mu_m=None):
+        mu = float(otsuki2013.mu_m(p, L * base.H, 0.03, mp)) if mu_m is None else mu_m
+        return dataclasses.replace(base, L=L * base.H, W=W * base.H, p_ext=p, mu_m=mu)
+
+    made = [run(2, 1, 0.012), run(2, 1, 0.016)]
+    strays = [run(4, 1, 0.012, 0.1), run(2, 1, 0.008, 0.1), run(2, 1, 0.01, 0.1),
+              run(2, 2, 0.012, 0.1)]
+    fit = figures.fit_alpha_2013([*made, *strays])
     assert fit.alpha == pytest.approx(0.03, rel=1e-5) and fit.at_bound is None
-    assert fit.residuals.size == 4
-    assert figures.fit_alpha_2013(made[:1]) is None
+    assert fit.residuals.size == 2
+    assert figures.fit_alpha_2013(strays[:2]) is None
 
 
 def test_a_2013_alpha_at_the_end_of_the_fit_interval_is_reported_as_such(stored):
-    """Runs far below the 2013 model at any alpha pull the fit to the lower end of its
-    interval: skfric figures says the runs do not determine alpha, in its log and its
+    """A run far below the 2013 model at any alpha pulls the fit to the lower end of its
+    interval: skfric figures says the run does not determine alpha, in its log and its
     manifest, instead of printing the end as a fitted value."""
     import dataclasses
     from skfric.cli.figures import _alpha_2013
     _, r = stored
     base = figures.run_point(r)
-    low = [dataclasses.replace(base, L=L * base.H, W=base.H, p_ext=p, mu_m=0.1)
-           for L, p in ((1, 0.006), (2, 0.008), (4, 0.012))]
+    low = [dataclasses.replace(base, L=2 * base.H, W=base.H, p_ext=0.012, mu_m=0.1)]
     lines = []
     got = _alpha_2013(low, "fit", lines.append)
     assert got["fitted"] and got["at_bound"] == "lower"

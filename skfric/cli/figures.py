@@ -72,8 +72,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     theory.add_argument("--alpha-2013", type=_alpha_or_fit, default=F.ALPHA_2013,
                         metavar="ALPHA|fit",
                         help=f"alpha of the 2013 model in Fig. S3 (default {F.ALPHA_2013:g}, "
-                             "the paper's), or 'fit': least squares to mu_M of the W/H = 1 "
-                             "runs, reported in figures.json")
+                             "the paper's), or 'fit': least squares to mu_M of the L/H = 2, "
+                             "W/H = 1 runs at P_ext/E > 0.01, as the paper chose it, "
+                             "reported in figures.json")
     theory.add_argument("--drop", type=float, default=None,
                         help="smallest F_T/F_N fall that makes an event (default: the run's)")
     render = p.add_argument_group("pyvista renderings")
@@ -177,7 +178,8 @@ def build(source: Path, out: Path, formats=F.FORMATS, alpha_a: float = ALPHA_A,
     alpha_a, alpha_b : float
         Thickness parameters of the theory lines.
     alpha_2013 : float or "fit"
-        ``alpha`` of the 2013 model in Fig. S3; "fit": fitted to the ``W/H = 1`` runs
+        ``alpha`` of the 2013 model in Fig. S3; "fit": fitted as the paper did, to the
+        ``L/H = 2``, ``W/H = 1`` runs at ``P_ext/E > 0.01``
         (:func:`skfric.figures.fit_alpha_2013`).
     drop : float or None
         Event threshold (None: each run's own).
@@ -340,19 +342,20 @@ def _kept_row(point: F.RunPoint, tag: str) -> dict:
 
 
 def _alpha_2013(points, asked, log) -> dict:
-    """The 2013 model's alpha for Fig. S3: as asked, or fitted to the W/H = 1 runs (the
-    paper's value where fewer than two runs can be fitted)."""
+    """The 2013 model's alpha for Fig. S3: as asked, or fitted as the paper did it
+    (:func:`skfric.figures.fit_alpha_2013`; the paper's value where no run qualifies)."""
     if asked != "fit":
         return {"alpha": asked, "fitted": False}
     fit = F.fit_alpha_2013(points)
+    which = (f"L/H = {F.FIT_2013_L:g}, W/H = 1 run(s) of the paper's law at P_ext/E > "
+             f"{F.FIT_2013_P_MIN:g}")
     if fit is None:
-        log(f"--alpha-2013 fit: fewer than two W/H = 1 runs of the paper's law; Fig. S3 "
-            f"takes alpha = {F.ALPHA_2013:g}")
+        log(f"--alpha-2013 fit: no {which}; Fig. S3 takes alpha = {F.ALPHA_2013:g}")
         return {"alpha": F.ALPHA_2013, "fitted": False}
-    runs = f"{fit.residuals.size} W/H = 1 runs"
+    runs = f"{fit.residuals.size} {which}"
     how = (f"is the {fit.at_bound} end of the fit's search interval, and the residual still "
            f"falls beyond it: these {runs} do not determine alpha" if fit.at_bound
-           else f"fitted to {runs}")
+           else f"fitted to the {runs}")
     log(f"Fig. S3: alpha = {fit.alpha:.4g} {how} (rms residual of mu_M {fit.rms:.4f}; at "
         f"{fit.n_clipped} of them the model has the whole interface slip, mu_M = mu_S, and "
         "they do not move alpha)")
