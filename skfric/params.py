@@ -438,6 +438,11 @@ def check_half(geometry: Geometry, loading: Loading) -> None:
                          f"rod_x = {xc:g}")
 
 
+#: Largest top pressure ``P_ext / E`` (the uniaxial strain it causes): beyond some per cent
+#: the small-strain model of the block has no meaning.
+MAX_PRESSURE_STRAIN = 0.1
+
+
 @dataclasses.dataclass(frozen=True)
 class SimulationParams:
     """Everything a run needs.
@@ -489,6 +494,12 @@ class SimulationParams:
             raise ValueError(f"law = {self.law!r} must be a laws.FrictionLaw instance")
         _store(self, u_end=_positive("u_end", self.u_end),
                snapshot_u=tuple(_nonnegative("snapshot_u", u) for u in self.snapshot_u))
+        strain = self.loading.p_ext / self.material.E
+        if strain >= MAX_PRESSURE_STRAIN:
+            raise ValueError(f"p_ext / E = {self.loading.p_ext:g} / {self.material.E:g} = "
+                             f"{strain:g} is outside the allowed range (0, "
+                             f"{MAX_PRESSURE_STRAIN:g}): the block is linear elastic (small "
+                             f"strains; the paper's pressures are 0.002-0.012)")
         self.loading.rod(self.geometry)  # validates the rod against the block
         if self.numerics.half:
             check_half(self.geometry, self.loading)

@@ -23,6 +23,8 @@ CASES = [
     (lambda: Geometry(L=0.9, W=0.9, H=1.0, dx=0.3), "H / dx"),
     (lambda: Loading(p_ext=0.0), "p_ext"),
     (lambda: Loading(v_rod=-2e-5), "v_rod"),
+    (lambda: SimulationParams(loading=Loading(p_ext=0.2)), "p_ext / E"),
+    (lambda: SimulationParams(material=Material(E=0.05)), "p_ext / E"),
     (lambda: laws.VelocityWeakening(mu_s=0.1, mu_k=0.38), "mu_k"),
     (lambda: laws.VelocityWeakening(v_c=0.0), "v_c"),
     (lambda: laws.VelocityWeakening(v_c=1e-4, v_e=2e-4), "v_e"),
