@@ -4,7 +4,8 @@
 #   benchmarks/campaign.sh FAMILY [RUNS [SWEEP FLAGS...]]
 #
 # runs the sweep of FAMILY into RUNS/FAMILY (default RUNS: ~/skfric-runs/campaign); flags
-# after RUNS go to skfric sweep (--workers 1, --only W2_P0.008 to run one case first). Every
+# after RUNS go to skfric sweep (--workers 1, --only W2_P0.008 to run one case first, --status
+# to print where each case stands, running nothing). Every
 # case: preset iwashita2023-corrected (the default), the frictionless static relaxation,
 # then the push until the bulk cycles are stationary or 8 bulk events are over.
 #

@@ -570,6 +570,62 @@ def collect(root, cases: Sequence[Case], params: dict | None = None) -> list[dic
     return [table_row(c, Path(root), params.get(c.name)) for c in cases]
 
 
+#: A case whose ``progress.json`` was written less than this many seconds ago is running (a
+#: running case rewrites it every few seconds); an older one was left by a killed worker.
+RUNNING_WITHIN_S = 600.0
+
+
+def status_rows(cases: Sequence[Case], root, now: float | None = None) -> list[dict]:
+    """Where every case of a sweep folder stands, read from the folder alone.
+
+    For ``skfric sweep --status``: it writes and deletes nothing, so it can follow a sweep
+    that is running in another process (or on a cluster).
+
+    Parameters
+    ----------
+    cases : sequence of Case
+    root : path
+        The sweep folder.
+    now : float or None
+        The present as ``time.time()`` (None: now); only for tests.
+
+    Returns
+    -------
+    list of dict
+        The :func:`table_row` of each case, its ``status`` ``"running"`` where the case's
+        ``progress.json`` is fresh (see :data:`RUNNING_WITHIN_S`), and ``U``, ``u_end``,
+        ``mu_m_bulk`` (the bulk slips so far), ``until_stationary`` (their cap) and
+        ``left_s`` (the running case's estimate of its wall time left, s) where known.
+        ``u_end`` and ``until_stationary`` are a completed run's own (an extended run's may
+        exceed those asked), else those asked.
+    """
+    root = Path(root)
+    now = time.time() if now is None else now
+    rows = []
+    for case in cases:
+        asked = case.params()
+        row = table_row(case, root, asked)
+        folder = root / "cases" / case.name
+        # a stale or failed folder's results are not this case's (table_row shows none)
+        summary = {} if row["error"] else _read_json(folder / "summary.json") or {}
+        # a completed run's own cap and end (it may have been extended beyond those asked)
+        ran = summary.get("params", {}) if row["status"] == "completed" else {}
+        row.update(U=row["U_end"], u_end=ran.get("u_end", asked.u_end),
+                   mu_m_bulk=summary.get("mu_m_bulk"),
+                   until_stationary=ran.get("until_stationary", asked.until_stationary),
+                   left_s=None)
+        info = _read_json(folder / "progress.json")
+        if info is not None and row["status"] in ("pending", "unfinished"):
+            running = now - info.get("time", -math.inf) < RUNNING_WITHIN_S
+            row.update(status="running" if running else row["status"], U=info["U"],
+                       left_s=info.get("left_s") if running else None)
+            if "mu_m_bulk" in info:
+                row.update(mu_m_bulk=info["mu_m_bulk"], n_events=info.get("events"),
+                           n_bulk=len(info["mu_m_bulk"]))
+        rows.append(row)
+    return rows
+
+
 def write_table(root, rows: list[dict]) -> Path:
     """Write ``sweep.csv`` atomically."""
     path = Path(root) / "sweep.csv"

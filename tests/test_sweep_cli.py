@@ -293,3 +293,41 @@ def test_only_runs_the_named_cases_and_tabulates_the_others(tmp_path, capsys):
     assert _sweep(out, *TINY, *grid, "--only", "W0.7") == 2
     err = capsys.readouterr().err
     assert "only: W0.7 not among this sweep's cases (W0.5, W0.6)" in err
+
+
+def test_status_reads_the_folder_and_changes_nothing(copy, capsys):
+    """Catches a --status that runs, rewrites or deletes anything (it must be safe beside a
+    running sweep) or that shows other values than the case's summary."""
+    before = _stamps(copy)
+    table = (copy / "sweep.csv").read_bytes()
+    assert _sweep(copy, *TINY, "--status") == 0
+    line = next(x for x in capsys.readouterr().out.splitlines() if x.startswith("default "))
+    s = _summary(copy / "cases" / "default")
+    assert line.split()[1:5] == ["completed", f"{s['U_end']:.4f}", "/", f"{s['params']['u_end']:g}"]
+    assert _stamps(copy) == before and (copy / "sweep.csv").read_bytes() == table
+
+
+def test_status_tells_a_running_case_from_one_a_killed_worker_left(tmp_path):
+    """Catches a stale progress.json (left by a killed worker) shown as a running case, or
+    the running case's U, bulk slips and time left not read from it."""
+    import time
+    case = Case("W0.5", {"W": 0.5, "L": 0.5, "dx": 0.1, "until_stationary": 8})
+    folder = tmp_path / "cases" / case.name
+    folder.mkdir(parents=True)
+    sweep.write_case_record(folder, case, case.params())  # as run_case does before it runs
+    written = time.time()
+    (folder / "progress.json").write_text(json.dumps(
+        {"U": 0.0123, "u_end": 0.01, "left_s": 5400.0, "time": written, "events": 3,
+         "mu_m_bulk": [0.21, 0.19], "until_stationary": 8}))
+    [fresh] = sweep.status_rows([case], tmp_path, now=written + 10)
+    assert (fresh["status"], fresh["U"], fresh["left_s"], fresh["n_bulk"],
+            fresh["mu_m_bulk"]) == ("running", 0.0123, 5400.0, 2, [0.21, 0.19])
+    [left] = sweep.status_rows([case], tmp_path,
+                               now=written + sweep.RUNNING_WITHIN_S + 1)
+    assert (left["status"], left["U"], left["left_s"]) == ("pending", 0.0123, None)
+
+
+def test_status_of_a_folder_that_is_not_there_exits_2(tmp_path, capsys):
+    assert _sweep(tmp_path / "none", *TINY, "--status") == 2
+    assert "no sweep folder there" in capsys.readouterr().err
+    assert not (tmp_path / "none").exists()

@@ -62,6 +62,10 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                      help="run only these cases of the grid (by folder name, e.g. "
                           "W4_P0.012); the others stay as they are and are tabulated")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
+    run.add_argument("--status", action="store_true",
+                     help="print where each case of OUT stands (status, U, the bulk slips' "
+                          "mu_M, the stationary mu_M, the time left) and exit: runs, writes "
+                          "and deletes nothing, so it can follow a sweep that is running")
     return p
 
 
@@ -105,10 +109,45 @@ def cases_from_args(args):
     return cases
 
 
+def _hours(seconds) -> str:
+    return "-" if seconds is None else f"{seconds / 3600:.2f} h"
+
+
+def print_status(cases, out, stream=None) -> None:
+    """The table of ``skfric sweep --status``: one line per case, from its folder."""
+    from ..sweep import status_rows
+    rows = status_rows(cases, out)
+    width = max(len("case"), *(len(r["case"]) for r in rows))
+    print(f"{'case':<{width}}  {'status':<10}  {'U / u_end':<15}  {'bulk':>5}  "
+          f"{'stationary mu_M':<17}  {'wall':>7}  {'left':>7}  last bulk mu_M", file=stream)
+    for r in rows:
+        u = "-" if r["U"] is None else f"{r['U']:.4f} / {r['u_end']:g}"
+        cap = r["until_stationary"]
+        bulk = "-" if r["n_bulk"] is None else f"{r['n_bulk']}" + (f"/{cap}" if cap else "")
+        stationary = ("-" if r["mu_m_stationary"] is None else f"{r['mu_m_stationary']:.4f}")
+        if r["status"] == "completed" and r["mu_m_stationary"] is None:
+            stationary = f"no ({r['stopped_by']})"
+        slips = ", ".join(f"{m:.4f}" for m in (r["mu_m_bulk"] or [])[-3:]) or "-"
+        wall = r["wall_s"] if r["status"] in ("completed", "failed") else None
+        line = (f"{r['case']:<{width}}  {r['status']:<10}  {u:<15}  {bulk:>5}  "
+                f"{stationary:<17}  {_hours(wall):>7}  {_hours(r['left_s']):>7}  {slips}")
+        if r["error"]:
+            line += f"  ({r['error']})"
+        print(line, file=stream)
+    counts = [r["status"] for r in rows]
+    print(f"sweep {out}: " + ", ".join(f"{counts.count(s)} {s}" for s in dict.fromkeys(counts))
+          + f" of {len(rows)}", file=stream)
+
+
 def main(args) -> int:
     """Run ``skfric sweep``; 0 when no case failed, 1 otherwise."""
     from ..sweep import run_sweep
     cases = cases_from_args(args)
+    if args.status:
+        if not args.out.is_dir():
+            raise ValueError(f"--out {args.out}: no sweep folder there (--status reads one)")
+        print_status(cases, args.out)
+        return 0
     if args.checkpoint_every_s < 0:
         raise ValueError(f"--checkpoint-every-s {args.checkpoint_every_s:g} is outside the "
                          "allowed range: seconds >= 0")
