@@ -190,7 +190,8 @@ class Loading:
     Parameters
     ----------
     p_ext : float
-        External pressure on the top face, ``> 0`` (stress units).
+        External pressure on the top face, ``> 0`` (stress units); :class:`SimulationParams`
+        also requires ``p_ext / E < 0.1`` (:data:`MAX_PRESSURE_STRAIN`).
     v_rod : float
         Rod speed along +y, ``> 0``; the rod displacement is ``U = v_rod t``.
     rod_side : float or None
