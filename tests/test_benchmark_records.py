@@ -5,6 +5,8 @@ case, dx and U; since explicit runs at other steps (``--explicit-safety``) are s
 the same files, a wrong choice would silently measure a table against the wrong run.
 ``benchmarks/adaptive_continuation.py`` perturbs a common state as a run's name says; a
 perturbation of the wrong size or components would measure the wrong sensitivity.
+``benchmarks/keep_campaign.py`` keeps the campaign's cases and writes their tables into
+``docs/reproducing.md``; a page that lags behind the kept cases would report other runs.
 """
 
 import importlib.util
@@ -206,3 +208,29 @@ def test_keep_campaign_writes_both_tables_between_their_markers_only(tmp_path):
     assert text.startswith("intro\n<!-- campaign table: cmd -->\n" + keep.table(kept) + "\n")
     assert ("middle\n<!-- comparison table: x -->\n" + keep.compare(kept)
             + "\n<!-- end of the comparison table -->\nend\n") in text
+
+
+def test_the_reproducing_page_shows_every_kept_campaign_case():
+    """Catches a case kept in the repository whose tables were not rewritten into the page
+    (``keep_campaign.py docs``), a kept family that the page's tables leave out, or a kept
+    case that the page's prose never names (the trends, point by point, are written by
+    hand: the mu_M the figures plot for each case must be among their numbers)."""
+    import re
+    keep = _benchmark("keep_campaign")
+    page = (ROOT / "docs" / "reproducing.md").read_text()
+    command = re.search(r"<!-- campaign table: python benchmarks/keep_campaign.py docs "
+                        r"docs/reproducing.md (.+?) -->", page).group(1)
+    folders = [ROOT / f for f in command.split()]
+    kept = sorted(d.name for d in (ROOT / "benchmarks/results/campaign").iterdir()
+                  if (d / "cases").is_dir())
+    assert sorted(f.name for f in folders) == kept
+    for name, make in keep.MARKED.items():
+        start = page.index("-->", page.index(f"<!-- {name}: ")) + len("-->")
+        shown = page[start:page.index(f"<!-- end of the {name} -->")]
+        assert shown.strip() == make(folders).strip(), f"the {name} is stale"
+    prose = "\n".join(line for line in page.splitlines() if not line.startswith("|"))
+    missing = [f"{sweep.name}/{folder.name} ({c['mu_m']:.4f})"
+               for sweep in folders for folder, summary in keep.completed_cases(sweep)
+               if (c := keep.comparison(summary)) is not None
+               and f"{c['mu_m']:.4f}" not in prose]
+    assert not missing, f"not in the prose of docs/reproducing.md: {', '.join(missing)}"
