@@ -570,6 +570,22 @@ def collect(root, cases: Sequence[Case], params: dict | None = None) -> list[dic
     return [table_row(c, Path(root), params.get(c.name)) for c in cases]
 
 
+def select(cases: Sequence[Case], only: Sequence[str] | None) -> list[Case]:
+    """The cases named in ``only`` (all of them when None), in the sweep's order.
+
+    Raises
+    ------
+    ValueError
+        For a name in ``only`` that is not a case's, naming the cases.
+    """
+    names = [c.name for c in cases]
+    unknown = sorted(set(only or ()) - set(names))
+    if unknown:
+        raise ValueError(f"only: {', '.join(unknown)} not among this sweep's cases "
+                         f"({', '.join(names)})")
+    return [c for c in cases if only is None or c.name in only]
+
+
 #: A case whose ``progress.json`` was written less than this many seconds ago is running (a
 #: running case rewrites it every few seconds); an older one was left by a killed worker.
 RUNNING_WITHIN_S = 600.0
@@ -737,11 +753,7 @@ def run_sweep(cases: Sequence[Case], root, *, scheduler: str | None = None,
     """
     retries = count("retries", retries, 0)
     workers = count("workers", workers, 1, none=True)
-    names = [c.name for c in cases]
-    unknown = sorted(set(only or ()) - set(names))
-    if unknown:
-        raise ValueError(f"only: {', '.join(unknown)} not among this sweep's cases "
-                         f"({', '.join(names)})")
+    select(cases, only)  # a name that is not a case's is refused before any work
     from .checkpoint import Checkpointer
     from .optional import require
     # before any work: a sweep without the [sweep] extra stops with the install command

@@ -331,3 +331,17 @@ def test_status_of_a_folder_that_is_not_there_exits_2(tmp_path, capsys):
     assert _sweep(tmp_path / "none", *TINY, "--status") == 2
     assert "no sweep folder there" in capsys.readouterr().err
     assert not (tmp_path / "none").exists()
+
+
+def test_status_with_only_shows_those_cases_and_refuses_a_name_not_among_them(tmp_path,
+                                                                             capsys):
+    """Catches --only being ignored by --status (the whole family printed) or a misspelt
+    case name printing nothing instead of an error."""
+    out = tmp_path / "sweep"
+    out.mkdir()
+    grid = ["--W", "0.5", "0.6"]
+    assert _sweep(out, *TINY, *grid, "--status", "--only", "W0.6") == 0
+    rows = [x.split()[0] for x in capsys.readouterr().out.splitlines()[1:-1]]
+    assert rows == ["W0.6"]
+    assert _sweep(out, *TINY, *grid, "--status", "--only", "W0.7") == 2
+    assert "only: W0.7 not among this sweep's cases (W0.5, W0.6)" in capsys.readouterr().err

@@ -64,8 +64,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.add_argument("--status", action="store_true",
                      help="print where each case of OUT stands (status, U, the bulk slips' "
-                          "mu_M, the stationary mu_M, the time left) and exit: runs, writes "
-                          "and deletes nothing, so it can follow a sweep that is running")
+                          "mu_M, the stationary mu_M, the time left; with --only, those "
+                          "cases) and exit: runs, writes and deletes nothing, so it can "
+                          "follow a sweep that is running")
     return p
 
 
@@ -146,7 +147,8 @@ def main(args) -> int:
     if args.status:
         if not args.out.is_dir():
             raise ValueError(f"--out {args.out}: no sweep folder there (--status reads one)")
-        print_status(cases, args.out)
+        from ..sweep import select
+        print_status(select(cases, args.only), args.out)
         return 0
     if args.checkpoint_every_s < 0:
         raise ValueError(f"--checkpoint-every-s {args.checkpoint_every_s:g} is outside the "
