@@ -702,7 +702,9 @@ def fit_alpha_2013(results):
     from .analysis.fit import fit_alpha
     pts = _series_by(_points(results), "W", 1.0, "L").get(FIT_2013_L, [])
     mp = model_params(pts[0].result.summary["params"]) if pts else None
-    pts = [p for p in pts if mp is not None and p.p_ext / mp.E > FIT_2013_P_MIN]
+    if mp is None:  # no L/H = 2 run, or another law than the paper's
+        return None
+    pts = [p for p in pts if p.p_ext / mp.E > FIT_2013_P_MIN]
     if not pts:
         return None
     return fit_alpha("otsuki2013", [p.p_ext for p in pts], [p.mu_m for p in pts],

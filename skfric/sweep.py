@@ -753,7 +753,8 @@ def run_sweep(cases: Sequence[Case], root, *, scheduler: str | None = None,
     """
     retries = count("retries", retries, 0)
     workers = count("workers", workers, 1, none=True)
-    select(cases, only)  # a name that is not a case's is refused before any work
+    # before any work: a name that is not a case's is refused
+    chosen = {c.name for c in select(cases, only)}
     from .checkpoint import Checkpointer
     from .optional import require
     # before any work: a sweep without the [sweep] extra stops with the install command
@@ -770,8 +771,7 @@ def run_sweep(cases: Sequence[Case], root, *, scheduler: str | None = None,
         {"cases": [dataclasses.asdict(c) for c in cases]}, indent=2) + "\n"))
     rows = collect(root, cases, params)
     write_table(root, rows)
-    todo = [c for c, r in zip(cases, rows) if r["status"] not in FINISHED
-            and (only is None or c.name in only)]
+    todo = [c for c, r in zip(cases, rows) if r["status"] not in FINISHED and c.name in chosen]
     if not todo:
         if progress:
             asked = "all" if only is None else f"the {len(set(only))} asked of the"
