@@ -9,6 +9,10 @@
 (and its ``sweep.csv``) into the repository: a few kB per case, no checkpoints or series.
 The kept folder is itself a sweep folder whose cases count as finished, so on a new machine
 a copy of it lets ``benchmarks/campaign.sh`` compute only the cases that are missing.
+A case stopped before its end (SIGTERM: its summary holds the events so far) is kept apart,
+in ``interrupted/``, which no sweep reads: the machines need not keep a run folder from one
+session to the next, and without its checkpoints the case is recomputed, but what it
+measured stays on record. Its completion replaces it.
 
 ``table`` prints one Markdown row per kept case: the first and the stationary bulk mu_M,
 A_c/A_0 by both definitions (the largest quasi-static precursor area of the cycle, and the
@@ -20,7 +24,9 @@ the paper's eq. (6) at the case's own A_c/A_0 (at the crossing) and against the 
 large-W models (alpha_A = alpha_B = 0.2, the case's own parameters), then the largest
 deviations.
 
-``docs`` writes both into the page between their markers (``<!-- campaign table: ... -->``
+``interrupted`` prints the table of the interrupted cases kept, their events so far.
+
+``docs`` writes the three into the page between their markers (``<!-- campaign table: ... -->``
 ... ``<!-- end of the campaign table -->``, and the same for the comparison table).
 """
 
@@ -35,33 +41,57 @@ from pathlib import Path
 #: The files of a case folder that are kept.
 KEPT = ("case.json", "summary.json")
 
+#: The folder, beside ``cases/``, of the kept interrupted cases.
+INTERRUPTED = "interrupted"
+
 COLUMNS = ("case", "L/H", "W/H", "P/E", "dx/H", "rod/H", "first mu_M (U)", "stationary mu_M",
            "A_c/A_0 first, stat.", "A_c,cross/A_0 first, stat.", "bulk / events",
            "stopped by", "steps", "wall [h]")
 
 
-def completed_cases(sweep: Path) -> list[tuple[Path, dict]]:
-    """``(folder, summary)`` of every case of a sweep whose run completed, by name."""
+def _cases(folder: Path, status: str) -> list[tuple[Path, dict]]:
+    """``(folder, summary)`` of every case folder in ``folder`` whose run's status is
+    ``status`` (``"completed"``, ``"interrupted"``), by name."""
     found = []
-    for folder in sorted((Path(sweep) / "cases").glob("*")):
+    for case in sorted(Path(folder).glob("*")):
         try:
-            summary = json.loads((folder / "summary.json").read_text())
+            summary = json.loads((case / "summary.json").read_text())
         except (OSError, ValueError):
             continue
-        if summary.get("status") == "completed" and (folder / "case.json").is_file():
-            found.append((folder, summary))
+        if summary.get("status") == status and (case / "case.json").is_file():
+            found.append((case, summary))
     return found
 
 
+def completed_cases(sweep: Path) -> list[tuple[Path, dict]]:
+    """``(folder, summary)`` of every case of a sweep whose run completed, by name."""
+    return _cases(Path(sweep) / "cases", "completed")
+
+
+def interrupted_cases(kept: Path) -> list[tuple[Path, dict]]:
+    """``(folder, summary)`` of every interrupted case kept in ``kept``, by name."""
+    return _cases(Path(kept) / INTERRUPTED, "interrupted")
+
+
+def _copy(folder: Path, target: Path) -> None:
+    target.mkdir(parents=True, exist_ok=True)
+    for name in KEPT:
+        shutil.copy2(folder / name, target / name)
+
+
 def keep(sweep: Path, dest: Path) -> list[str]:
-    """Copy the completed cases of ``sweep`` into ``dest``; return their names."""
+    """Copy the completed cases of ``sweep`` into ``dest/cases`` and its interrupted ones
+    into ``dest/interrupted`` (a completed case's interrupted record is removed); return
+    their names, an interrupted one's with ``" (interrupted)"``."""
     names = []
     for folder, _ in completed_cases(sweep):
-        target = Path(dest) / "cases" / folder.name
-        target.mkdir(parents=True, exist_ok=True)
-        for name in KEPT:
-            shutil.copy2(folder / name, target / name)
+        _copy(folder, Path(dest) / "cases" / folder.name)
+        shutil.rmtree(Path(dest) / INTERRUPTED / folder.name, ignore_errors=True)
         names.append(folder.name)
+    for folder, _ in _cases(Path(sweep) / "cases", "interrupted"):
+        if not (Path(dest) / "cases" / folder.name).exists():  # a completed run stays
+            _copy(folder, Path(dest) / INTERRUPTED / folder.name)
+            names.append(f"{folder.name} (interrupted)")
     if (Path(sweep) / "sweep.csv").is_file():
         shutil.copy2(Path(sweep) / "sweep.csv", Path(dest) / "sweep.csv")
     return names
@@ -113,6 +143,20 @@ def table(folders) -> str:
         totals.append(f"{Path(sweep).name}: {len(cases)} case{'' if len(cases) == 1 else 's'}, "
                       f"{hours:.1f} h")
     return "\n".join(lines) + "\n\nWall time of the kept cases: " + "; ".join(totals) + "."
+
+
+def interrupted_table(folders) -> str:
+    """The Markdown table of the interrupted cases kept in ``folders`` (the columns of
+    :func:`table`; "stopped by" gives the U the run had reached)."""
+    lines = ["| family | " + " | ".join(COLUMNS) + " |", "|---" * (len(COLUMNS) + 1) + "|"]
+    for sweep in folders:
+        for folder, summary in interrupted_cases(sweep):
+            cells = row(folder.name, summary)
+            cells[COLUMNS.index("stopped by")] = f"interrupted at U = {summary['U_end']:.4f}"
+            lines.append(f"| {Path(sweep).name} | " + " | ".join(cells) + " |")
+    if len(lines) == 2:
+        return "No interrupted case is kept."
+    return "\n".join(lines)
 
 
 def _measured(summary: dict) -> tuple[float, float, str] | None:
@@ -183,11 +227,13 @@ def compare(folders) -> str:
 
 
 #: The page's markers around each generated table, and what fills them.
-MARKED = {"campaign table": table, "comparison table": compare}
+MARKED = {"campaign table": table, "comparison table": compare,
+          "interrupted table": interrupted_table}
 
 
 def write_docs(page: Path, folders) -> None:
-    """Replace the tables between the markers of ``page`` by the tables of ``folders``."""
+    """Replace the tables between the markers of ``page`` by the tables of ``folders``
+    (every marker of :data:`MARKED` must be there)."""
     text = Path(page).read_text()
     for name, make in MARKED.items():
         head = f"<!-- {name}: "
@@ -207,7 +253,9 @@ def main(argv=None) -> int:
     t.add_argument("folders", type=Path, nargs="+")
     c = sub.add_parser("compare", help="print the kept cases against eq. (6) and the models")
     c.add_argument("folders", type=Path, nargs="+")
-    d = sub.add_parser("docs", help="write both tables into a page between their markers")
+    i = sub.add_parser("interrupted", help="print the table of the kept interrupted cases")
+    i.add_argument("folders", type=Path, nargs="+")
+    d = sub.add_parser("docs", help="write the three tables into a page between their markers")
     d.add_argument("page", type=Path)
     d.add_argument("folders", type=Path, nargs="+")
     args = parser.parse_args(argv)
@@ -218,9 +266,11 @@ def main(argv=None) -> int:
         print(table(args.folders))
     elif args.command == "compare":
         print(compare(args.folders))
+    elif args.command == "interrupted":
+        print(interrupted_table(args.folders))
     else:
         write_docs(args.page, args.folders)
-        print(f"wrote the campaign and comparison tables into {args.page}")
+        print(f"wrote the campaign, comparison and interrupted tables into {args.page}")
     return 0
 
 

@@ -166,6 +166,39 @@ def test_keep_campaign_keeps_only_completed_cases_and_a_rerun_skips_them(tmp_pat
     assert cells[9] == "0.590, 0.588" and cells[11] == "5 / 5" and cells[12] == "bulk_cap"
 
 
+def test_keep_campaign_keeps_an_interrupted_case_apart_until_it_completes(tmp_path):
+    """Catches an interrupted case kept where a sweep would take it as finished (it must not
+    be in ``cases/``), one that is not kept at all (its events would be lost with the
+    machine), a completed case's record replaced by a later interrupted run, and an
+    interrupted record that outlives the case's completion."""
+    keep = _benchmark("keep_campaign")
+    from skfric.sweep import Case, case_state, write_case_record
+    stored = json.loads((ROOT / "benchmarks/results/campaign/relax-W2-P0.006-h10/"
+                         "relax-static.json").read_text())
+    case = Case("relax-static", {"relax": "static", "until_stationary": 5, "u_end": 0.2})
+    runs, kept = tmp_path / "runs", tmp_path / "kept"
+    folder = runs / "cases" / case.name
+    write_case_record(folder, case, case.params())
+    interrupted = {**stored, "status": "interrupted", "stopped_by": None, "U_end": 0.0512}
+    (folder / "summary.json").write_text(json.dumps(interrupted))
+    assert keep.keep(runs, kept) == ["relax-static (interrupted)"]
+    assert not (kept / "cases").exists()
+    assert case_state(case, kept).status != "completed"
+    assert [f.name for f, _ in keep.interrupted_cases(kept)] == ["relax-static"]
+    cells = keep.interrupted_table([kept]).splitlines()[2].split(" | ")
+    assert cells[7] == "0.2923 (0.0340)"  # the first bulk event so far, at its U
+    assert cells[12] == "interrupted at U = 0.0512"
+    assert keep.interrupted_table([tmp_path / "none"]) == "No interrupted case is kept."
+
+    (folder / "summary.json").write_text(json.dumps(stored))  # the case completed
+    assert keep.keep(runs, kept) == ["relax-static"]
+    assert keep.interrupted_cases(kept) == []
+    assert case_state(case, kept).status == "completed"
+    (folder / "summary.json").write_text(json.dumps(interrupted))  # an extension, stopped
+    assert keep.keep(runs, kept) == []
+    assert json.loads((kept / "cases" / case.name / "summary.json").read_text()) == stored
+
+
 def test_keep_campaign_compares_each_case_with_eq6_at_its_own_critical_area():
     """Catches the comparison using the wrong A_c (eq. 6 takes the area just before bulk
     sliding, at the crossing of v_quasi), the wrong value of a case that is not stationary
@@ -194,20 +227,23 @@ def test_keep_campaign_compares_each_case_with_eq6_at_its_own_critical_area():
     assert f"| W4_rod_side0.2 | 1 | 4 | 0.006 | {bulk[-1]:.4f} ({c['which']}) |" in table
 
 
-def test_keep_campaign_writes_both_tables_between_their_markers_only(tmp_path):
+def test_keep_campaign_writes_its_tables_between_their_markers_only(tmp_path):
     """Catches a docs update that drops the text around the tables or leaves a stale row."""
     keep = _benchmark("keep_campaign")
     kept = [ROOT / "benchmarks/results/campaign/h10-rod"]
     page = tmp_path / "page.md"
     page.write_text("intro\n<!-- campaign table: cmd -->\n| stale |\n<!-- end of the campaign "
                     "table -->\nmiddle\n<!-- comparison table: x -->\n<!-- end of the "
-                    "comparison table -->\nend\n")
+                    "comparison table -->\nthen\n<!-- interrupted table: y -->\n| old |\n"
+                    "<!-- end of the interrupted table -->\nend\n")
     keep.write_docs(page, kept)
     text = page.read_text()
-    assert "| stale |" not in text
+    assert "| stale |" not in text and "| old |" not in text
     assert text.startswith("intro\n<!-- campaign table: cmd -->\n" + keep.table(kept) + "\n")
     assert ("middle\n<!-- comparison table: x -->\n" + keep.compare(kept)
-            + "\n<!-- end of the comparison table -->\nend\n") in text
+            + "\n<!-- end of the comparison table -->\nthen\n") in text
+    assert text.endswith("then\n<!-- interrupted table: y -->\n" + keep.interrupted_table(kept)
+                         + "\n<!-- end of the interrupted table -->\nend\n")
 
 
 def test_the_reproducing_page_shows_every_kept_campaign_case():
@@ -222,7 +258,7 @@ def test_the_reproducing_page_shows_every_kept_campaign_case():
                         r"docs/reproducing.md (.+?) -->", page).group(1)
     folders = [ROOT / f for f in command.split()]
     kept = sorted(d.name for d in (ROOT / "benchmarks/results/campaign").iterdir()
-                  if (d / "cases").is_dir())
+                  if (d / "cases").is_dir() or (d / keep.INTERRUPTED).is_dir())
     assert sorted(f.name for f in folders) == kept
     for name, make in keep.MARKED.items():
         start = page.index("-->", page.index(f"<!-- {name}: ")) + len("-->")
