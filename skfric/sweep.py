@@ -23,7 +23,8 @@ Before any work, :func:`run_sweep` builds every case's parameters (an invalid va
 * same key, completed, and its ``u_end`` / ``stop_after_events`` / ``until_stationary`` /
   snapshots cover what is asked: skipped;
 * same key but asked to go further (a larger ``u_end``, more events, later snapshots), or an
-  unfinished run: resumed from its newest checkpoint (a completed run ends with one);
+  unfinished run: resumed from its newest checkpoint (a completed run ends with one), or
+  run again from the start where the folder has no checkpoint (a kept record);
 * same key and failed: skipped, unless ``retry_failed`` (then resumed from its checkpoint, if
   it has one);
 * another key and failed: the cause was changed, so it is deleted and run again;
@@ -321,7 +322,11 @@ def case_state(case: Case, root, params=None) -> CaseState:
         return CaseState("stale", "snapshot_u: the stored run passed U = "
                          + ", ".join(f"{u:g}" for u in missed) + " without a snapshot there "
                          "(a resumed run can add snapshots only after its end)")
-    return CaseState("completed" if _covers(summary, asked) else "unfinished")
+    if _covers(summary, asked):
+        return CaseState("completed")
+    # asked to go further: from its final checkpoint, or, where only the summary is kept
+    # (a campaign's record on a new machine), from the start
+    return CaseState("unfinished" if _has_checkpoint(folder) else "pending")
 
 
 def _has_checkpoint(folder: Path) -> bool:

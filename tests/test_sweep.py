@@ -245,11 +245,22 @@ def test_a_case_run_to_its_first_event_goes_on_when_asked_for_more(tmp_path):
     base = {"L": 1.0, "W": 1.0, "dx": 0.25, "rod_side": 0.25, "u_end": 0.05}
     first = sweep.run_case(Case("c", {**base, "stop_after_events": 1}), tmp_path / "a")
     assert first["status"] == "completed" and first["n_events"] == 1
+    record = {name: (tmp_path / "a" / "cases" / "c" / name).read_bytes()
+              for name in ("case.json", "summary.json")}  # what a campaign keeps
     more = Case("c", {**base, "stop_after_events": 2})
     assert sweep.case_state(more, tmp_path / "a").status == "unfinished"
     again = sweep.run_case(more, tmp_path / "a")
     assert again["status"] == "completed" and again["n_events"] == 2 and again["resumed"]
     sweep.run_case(more, tmp_path / "b")
-    a, b = (Result.load(tmp_path / r / "cases" / "c") for r in ("a", "b"))
+    # the kept record alone (no checkpoints, as on a new machine): the case starts over
+    kept = tmp_path / "kept" / "cases" / "c"
+    kept.mkdir(parents=True)
+    for name, data in record.items():
+        (kept / name).write_bytes(data)
+    assert sweep.case_state(more, tmp_path / "kept").status == "pending"
+    anew = sweep.run_case(more, tmp_path / "kept")
+    assert anew["status"] == "completed" and anew["n_events"] == 2 and not anew["resumed"]
+    a, b, c = (Result.load(tmp_path / r / "cases" / "c") for r in ("a", "b", "kept"))
     for name in b.series:
         np.testing.assert_array_equal(a.series[name], b.series[name], err_msg=name)
+        np.testing.assert_array_equal(c.series[name], b.series[name], err_msg=name)
