@@ -27,7 +27,8 @@ deviations.
 ``interrupted`` prints the table of the interrupted cases kept, their events so far.
 
 ``docs`` writes the three into the page between their markers (``<!-- campaign table: ... -->``
-... ``<!-- end of the campaign table -->``, and the same for the comparison table).
+... ``<!-- end of the campaign table -->``, and the same for the comparison and the
+interrupted tables).
 """
 
 from __future__ import annotations
