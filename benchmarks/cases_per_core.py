@@ -61,20 +61,20 @@ def main(argv=None) -> None:
             runs = [(_start(case, 1, root / f"pair{i}"), root / f"pair{i}") for i in (0, 1)]
             pair += _step_us(runs)
             two += _step_us([(_start(case, 2, root / "two"), root / "two")])
-    med = {k: statistics.median(v) for k, v in
-           (("alone, 1 thread", alone), ("two at once, 1 thread each", pair),
-            ("alone, 2 threads", two))}
-    per_s = {"alone, 1 thread": 1e6 / med["alone, 1 thread"],
-             "two at once, 1 thread each": 2e6 / med["two at once, 1 thread each"],
-             "alone, 2 threads": 1e6 / med["alone, 2 threads"]}
+    # way: (median us/step, the machine's steps/s with that many cases at once)
+    ways = {way: (statistics.median(t), at_once * 1e6 / statistics.median(t)) for way, t, at_once
+            in (("alone, 1 thread", alone, 1), ("two at once, 1 thread each", pair, 2),
+                ("alone, 2 threads", two, 1))}
     print(f"case: {' '.join(case)} (medians of {a.repeats} runs; pair: {2 * a.repeats})")
     print(f"{'way':30s} {'us/step':>9s} {'machine steps/s':>16s}")
-    for way, us in med.items():
-        print(f"{way:30s} {us:9.1f} {per_s[way]:16.0f}")
-    ratio = per_s["alone, 2 threads"] / per_s["two at once, 1 thread each"]
-    print(f"throughput, one case on 2 threads / two cases on 1 thread: {ratio:.2f}")
+    for way, (us, per_s) in ways.items():
+        print(f"{way:30s} {us:9.1f} {per_s:16.0f}")
+    (us_pair, per_s_pair), (us_two, per_s_two) = (ways["two at once, 1 thread each"],
+                                                  ways["alone, 2 threads"])
+    print(f"throughput, one case on 2 threads / two cases on 1 thread: "
+          f"{per_s_two / per_s_pair:.2f}")
     print(f"time to finish one case, 2 threads against 1 thread beside another case: "
-          f"{med['alone, 2 threads'] / med['two at once, 1 thread each']:.2f}")
+          f"{us_two / us_pair:.2f}")
 
 
 if __name__ == "__main__":

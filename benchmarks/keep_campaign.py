@@ -49,6 +49,9 @@ COLUMNS = ("case", "L/H", "W/H", "P/E", "dx/H", "rod/H", "first mu_M (U)", "stat
            "A_c/A_0 first, stat.", "A_c,cross/A_0 first, stat.", "bulk / events",
            "stopped by", "steps", "wall [h]")
 
+#: The Markdown header of the case tables (the kept and the interrupted cases).
+HEADER = ("| family | " + " | ".join(COLUMNS) + " |", "|---" * (len(COLUMNS) + 1) + "|")
+
 
 def _cases(folder: Path, status: str) -> list[tuple[Path, dict]]:
     """``(folder, summary)`` of every case folder in ``folder`` whose run's status is
@@ -133,7 +136,7 @@ def row(name: str, summary: dict) -> list[str]:
 def table(folders) -> str:
     """The Markdown table of the kept cases of ``folders``, family by family, then each
     family's count of cases and their summed wall time."""
-    lines = ["| family | " + " | ".join(COLUMNS) + " |", "|---" * (len(COLUMNS) + 1) + "|"]
+    lines = list(HEADER)
     totals = []
     for sweep in folders:
         cases = completed_cases(sweep)
@@ -149,13 +152,13 @@ def table(folders) -> str:
 def interrupted_table(folders) -> str:
     """The Markdown table of the interrupted cases kept in ``folders`` (the columns of
     :func:`table`; "stopped by" gives the U the run had reached)."""
-    lines = ["| family | " + " | ".join(COLUMNS) + " |", "|---" * (len(COLUMNS) + 1) + "|"]
+    lines = list(HEADER)
     for sweep in folders:
         for folder, summary in interrupted_cases(sweep):
             cells = row(folder.name, summary)
             cells[COLUMNS.index("stopped by")] = f"interrupted at U = {summary['U_end']:.4f}"
             lines.append(f"| {Path(sweep).name} | " + " | ".join(cells) + " |")
-    if len(lines) == 2:
+    if len(lines) == len(HEADER):
         return "No interrupted case is kept."
     return "\n".join(lines)
 
